@@ -1,0 +1,168 @@
+r"""The exact REPS step: mirror descent on Δ with the Shannon divergence D_S.
+
+The step μ_{k+1} = argmax_{μ∈Δ} ρ(μ) − D_S(μ‖q)/η (seed eq. 32, with η the step size,
+the inverse of the seed's regularization weight) has the closed form
+
+    μ_{k+1}(x,a) ∝ q(x,a) exp(η δ_{V*}(x,a)),   δ_V(x,a) = r(x,a) + Σ_y P(y|x,a) V(y) − V(x),
+
+where V* minimises the convex dual
+
+    g(V) = (1/η) log Σ_{x,a} q(x,a) exp(η δ_V(x,a)).
+
+g is invariant to V + c (V(x0) = 0 is pinned); ∂g/∂V(y) is the inflow minus the outflow
+of y under μ^V ∝ q e^{ηδ_V}, which is zero exactly when μ^V ∈ Δ. At the optimum
+g(V*) = ρ(μ_{k+1}) − D_S(μ_{k+1}‖q)/η. The reference q need not lie in Δ: with q uniform
+on X × A the same solver gives dual averaging with R_S.
+
+The dual is minimised by Newton's method with the analytic Hessian
+∇²g = η Bᵀ(diag w − w wᵀ)B (B = ∂δ/∂V), Levenberg–Marquardt damping and continuation
+in η.
+
+Example:
+    >>> from torchrl_mirror.exact import FiniteMDP
+    >>> mdp = FiniteMDP.garnet(8, 3, branching=2, seed=1)
+    >>> q = mdp.evaluate(mdp.uniform_policy()).mu
+    >>> sol = solve_reps_dual(mdp, q, step_size=2.0)
+    >>> bool(sol.grad_norm < 1e-10)
+    True
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from torchrl_mirror.exact.mdp import FiniteMDP
+
+__all__ = ["reps_dual", "solve_reps_dual", "RepsDualSolution"]
+
+
+@dataclass(frozen=True)
+class RepsDualSolution:
+    """Result of :func:`solve_reps_dual`.
+
+    Attributes:
+        values: the minimiser V* of the dual, V*(x0) = 0, shape [X].
+        dual_value: g(V*), equal to ρ(μ) − D_S(μ‖q)/η at the optimum.
+        mu: μ_{k+1} ∝ q exp(η δ_{V*}), shape [X, A].
+        policy_logits: η (r + P V*), the logits that turn π_q into the implied policy
+            π_{k+1} ∝ π_q exp(η (r + P V*)), shape [X, A].
+        iterations: Newton iterations used.
+        grad_norm: max |∂g/∂V| at the returned V (the flow imbalance of μ).
+    """
+
+    values: torch.Tensor
+    dual_value: torch.Tensor
+    mu: torch.Tensor
+    policy_logits: torch.Tensor
+    iterations: int
+    grad_norm: float
+
+
+def _check_step_size(step_size: float) -> float:
+    step_size = float(step_size)
+    if not (step_size > 0 and step_size < float("inf")):
+        raise ValueError(f"step_size must be a positive finite number, got {step_size}")
+    return step_size
+
+
+def reps_dual(
+    mdp: FiniteMDP, reference: torch.Tensor, step_size: float, values: torch.Tensor
+) -> torch.Tensor:
+    r"""g(V) = (1/η) log Σ_{x,a} q(x,a) exp(η δ_V(x,a)), differentiable in ``values``."""
+    z = torch.log(reference) + step_size * mdp.bellman_error(values)
+    return torch.logsumexp(z.reshape(-1), 0) / step_size
+
+
+def solve_reps_dual(
+    mdp: FiniteMDP,
+    reference: torch.Tensor,
+    step_size: float,
+    initial_values: torch.Tensor | None = None,
+    tol: float = 1e-12,
+    max_iterations: int = 200,
+) -> RepsDualSolution:
+    r"""Minimise the REPS dual g(V) over V with V(x0) = 0.
+
+    Damped Newton (Levenberg–Marquardt) with continuation in η: for a large step the
+    weights are nearly one-hot and the Hessian nearly singular, so the solver first
+    solves at a step small enough that exp(η δ) stays spread out, then multiplies the
+    step by 4, warm-starting from the previous V, until it reaches ``step_size``.
+
+    Args:
+        mdp: the known MDP.
+        reference: q, a non-negative measure on X × A, shape [X, A] (μ_k for mirror
+            descent; uniform for dual averaging with R_S).
+        step_size: η > 0, the mirror-descent step (inverse temperature).
+        initial_values: a starting V, shape [X] (the bias of π_k is a good one).
+        tol: stop when the flow imbalance max |∂g/∂V| is below ``tol``.
+        max_iterations: Newton iterations (all stages together) before giving up with
+            ``RuntimeError``.
+    """
+    step_size = _check_step_size(step_size)
+    X, A = mdp.n_states, mdp.n_actions
+    if reference.shape != (X, A) or (reference < 0).any() or not torch.isfinite(reference).all():
+        raise ValueError(f"reference must be a non-negative finite [X, A] = [{X}, {A}] tensor")
+    log_q = torch.log(reference.to(torch.float64) / reference.sum()).reshape(-1)
+    E = torch.eye(X, dtype=torch.float64).repeat_interleave(A, dim=0)  # E[(x,a), y]
+    B = mdp.P.reshape(X * A, X) - E  # δ_V = r + B V
+    r = mdp.r.reshape(-1)
+    eye = torch.eye(X - 1, dtype=torch.float64)
+    V = torch.zeros(X, dtype=torch.float64)
+    if initial_values is not None:
+        V = initial_values.to(torch.float64) - initial_values[0]
+
+    def objective(V: torch.Tensor, eta: float) -> tuple[torch.Tensor, torch.Tensor]:
+        z = log_q + eta * (r + B @ V)
+        return torch.logsumexp(z, 0) / eta, torch.softmax(z, 0)
+
+    def newton(V: torch.Tensor, eta: float, budget: int) -> tuple[torch.Tensor, int]:
+        g, w = objective(V, eta)
+        grad = B.T @ w
+        scale = 4.0 * eta  # ∇²g ≼ η max‖b − b̄‖² ≤ 4η: damping is measured against it
+        damping = 1e-8
+        used = 0
+        while used < budget and X > 1 and grad[1:].abs().max().item() > tol:
+            used += 1
+            # ∇²g = η Σ w (b − b̄)(b − b̄)ᵀ, centred so it stays PSD when w concentrates.
+            Bc = (B[:, 1:] - grad[1:]) * w.sqrt()[:, None]
+            H = eta * (Bc.T @ Bc)
+            while True:
+                direction = torch.zeros_like(V)
+                direction[1:] = -torch.linalg.solve(H + damping * scale * eye, grad[1:])
+                g_new, w_new = objective(V + direction, eta)
+                if g_new <= g + 1e-4 * (grad @ direction) or damping > 1e30:
+                    break
+                damping *= 10.0
+            if not g_new <= g:
+                break  # no further decrease is possible at this precision
+            V, g, w = V + direction, g_new, w_new
+            grad = B.T @ w
+            damping = max(damping / 10.0, 1e-12)
+        return V, used
+
+    spread = (r + B @ V).max() - (r + B @ V).min()
+    eta = min(step_size, 4.0 / max(spread.item(), 1e-12))
+    iterations = 0
+    while True:
+        V, used = newton(V, eta, max_iterations - iterations)
+        iterations += used
+        if eta >= step_size or iterations >= max_iterations:
+            break
+        eta = min(step_size, 4.0 * eta)
+    g, w = objective(V, step_size)
+    grad_norm = (B.T @ w)[1:].abs().max().item() if X > 1 else 0.0
+    if grad_norm > max(tol, 1e-9):
+        raise RuntimeError(
+            f"REPS dual did not converge: flow imbalance {grad_norm:.3g} after "
+            f"{iterations} Newton steps (step_size={step_size})"
+        )
+    return RepsDualSolution(
+        values=V,
+        dual_value=g,
+        mu=w.reshape(X, A),
+        policy_logits=step_size * (mdp.r + mdp.next_value(V)),
+        iterations=iterations,
+        grad_norm=grad_norm,
+    )
