@@ -105,7 +105,8 @@ class FiniteMDP:
 
     Example:
         >>> import torch
-        >>> P = torch.tensor([[[0.9, 0.1], [0.1, 0.9]], [[0.5, 0.5], [0.2, 0.8]]])
+        >>> P = torch.tensor([[[0.9, 0.1], [0.1, 0.9]], [[0.5, 0.5], [0.2, 0.8]]],
+        ...                  dtype=torch.float64)
         >>> r = torch.tensor([[0.0, 1.0], [1.0, 0.0]])
         >>> mdp = FiniteMDP(P, r)
         >>> mdp.n_states, mdp.n_actions
@@ -113,6 +114,8 @@ class FiniteMDP:
     """
 
     def __init__(self, P, r) -> None:
+        low_precision = isinstance(P, torch.Tensor) and P.dtype != _DTYPE
+        low_precision |= isinstance(P, np.ndarray) and P.dtype != np.float64
         P = _as_float64("P", P)
         r = _as_float64("r", r)
         if P.ndim != 3 or P.shape[0] != P.shape[2]:
@@ -134,6 +137,7 @@ class FiniteMDP:
             raise ValueError(
                 f"P rows must sum to 1 within {_ROW_SUM_TOL:g}: "
                 f"sum(P[{x}, {a}, :]) = {P[x, a].sum().item():.12g}"
+                + (" (P was not float64: build it in float64)" if low_precision else "")
             )
         if not torch.isfinite(r).all():
             raise ValueError("r has non-finite entries (NaN or inf)")
@@ -230,7 +234,9 @@ class FiniteMDP:
             raise ValueError("policy has negative entries")
         row_error = (pi.sum(-1) - 1).abs().max().item()
         if row_error > _ROW_SUM_TOL:
-            raise ValueError(f"policy rows must sum to 1 within {_ROW_SUM_TOL:g} (max error {row_error:.3g})")
+            raise ValueError(
+                f"policy rows must sum to 1 within {_ROW_SUM_TOL:g} (max error {row_error:.3g})"
+            )
         return pi
 
     def transition_matrix(self, pi: torch.Tensor) -> torch.Tensor:
@@ -345,7 +351,9 @@ class FiniteMDP:
         A_eq = np.vstack([(E - P).T, np.ones((1, X * A))])
         b_eq = np.concatenate([np.zeros(X), [1.0]])
         opts = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
-        primal = linprog(-r, A_eq=A_eq, b_eq=b_eq, bounds=(0, None), method="highs-ds", options=opts)
+        primal = linprog(
+            -r, A_eq=A_eq, b_eq=b_eq, bounds=(0, None), method="highs-ds", options=opts
+        )
         if primal.status != 0:
             raise RuntimeError(f"HiGHS failed on the primal LP: {primal.message}")
         # dual variables z = (ρ, V): minimise ρ s.t. -(ρ + (E - P) V) ≤ -r

@@ -15,7 +15,8 @@ All use the convention 0 log 0 = 0. μ has shape [X, A].
 Example:
     >>> import torch
     >>> mu = torch.full((2, 3), 1 / 6, dtype=torch.float64)
-    >>> round(float(conditional_regularizer(mu)), 6) == round(-float(torch.log(torch.tensor(3.0))), 6)
+    >>> import math
+    >>> abs(float(conditional_regularizer(mu)) + math.log(3)) < 1e-12
     True
     >>> float(shannon_divergence(mu, mu))
     0.0

@@ -85,10 +85,11 @@ def solve_reps_dual(
 ) -> RepsDualSolution:
     r"""Minimise the REPS dual g(V) over V with V(x0) = 0.
 
-    Damped Newton (Levenberg–Marquardt) with continuation in η: for a large step the
-    weights are nearly one-hot and the Hessian nearly singular, so the solver first
-    solves at a step small enough that exp(η δ) stays spread out, then multiplies the
-    step by 4, warm-starting from the previous V, until it reaches ``step_size``.
+    Damped Newton (Levenberg–Marquardt) from ``initial_values``. If that stalls (for a
+    large step the weights are nearly one-hot and the Hessian nearly singular), it
+    restarts with continuation in η: solve at a step small enough that exp(η δ) stays
+    spread out, then multiply the step by 4, warm-starting from the previous V, until it
+    reaches ``step_size``.
 
     Args:
         mdp: the known MDP.
@@ -117,7 +118,7 @@ def solve_reps_dual(
         z = log_q + eta * (r + B @ V)
         return torch.logsumexp(z, 0) / eta, torch.softmax(z, 0)
 
-    def newton(V: torch.Tensor, eta: float, budget: int) -> tuple[torch.Tensor, int]:
+    def newton(V: torch.Tensor, eta: float, budget: int, tol: float) -> tuple[torch.Tensor, int]:
         g, w = objective(V, eta)
         grad = B.T @ w
         scale = 4.0 * eta  # ∇²g ≼ η max‖b − b̄‖² ≤ 4η: damping is measured against it
@@ -128,29 +129,44 @@ def solve_reps_dual(
             # ∇²g = η Σ w (b − b̄)(b − b̄)ᵀ, centred so it stays PSD when w concentrates.
             Bc = (B[:, 1:] - grad[1:]) * w.sqrt()[:, None]
             H = eta * (Bc.T @ Bc)
-            while True:
+            grad_size = grad[1:].abs().max()
+            accepted = False
+            while damping <= 1e30:
                 direction = torch.zeros_like(V)
                 direction[1:] = -torch.linalg.solve(H + damping * scale * eye, grad[1:])
                 g_new, w_new = objective(V + direction, eta)
-                if g_new <= g + 1e-4 * (grad @ direction) or damping > 1e30:
+                grad_new = B.T @ w_new
+                # Armijo decrease, or — once g no longer resolves the decrease in float64
+                # — a smaller gradient at an unchanged g.
+                flat = (g_new - g).abs() <= 1e-15 * max(1.0, g.abs().item())
+                if g_new <= g + 1e-4 * (grad @ direction) or (
+                    flat and grad_new[1:].abs().max() < grad_size
+                ):
+                    accepted = True
                     break
                 damping *= 10.0
-            if not g_new <= g:
-                break  # no further decrease is possible at this precision
-            V, g, w = V + direction, g_new, w_new
-            grad = B.T @ w
+            if not accepted:
+                break  # no further progress is possible at this precision
+            V, g, w, grad = V + direction, g_new, w_new, grad_new
             damping = max(damping / 10.0, 1e-12)
         return V, used
 
-    spread = (r + B @ V).max() - (r + B @ V).min()
-    eta = min(step_size, 4.0 / max(spread.item(), 1e-12))
-    iterations = 0
-    while True:
-        V, used = newton(V, eta, max_iterations - iterations)
-        iterations += used
-        if eta >= step_size or iterations >= max_iterations:
-            break
-        eta = min(step_size, 4.0 * eta)
+    # First try the target step directly from the initial V (a warm start is often
+    # enough); if that stalls, restart with continuation from a small step.
+    V0 = V
+    V, iterations = newton(V0, step_size, min(30, max_iterations), tol)
+    g, w = objective(V, step_size)
+    if X > 1 and (B.T @ w)[1:].abs().max().item() > tol:
+        spread = (r + B @ V0).max() - (r + B @ V0).min()
+        eta = min(step_size, 4.0 / max(spread.item(), 1e-12))
+        V = V0
+        while iterations < max_iterations:
+            final = eta >= step_size
+            V, used = newton(V, eta, max_iterations - iterations, tol if final else 1e-8)
+            iterations += used
+            if final:
+                break
+            eta = min(step_size, 4.0 * eta)
     g, w = objective(V, step_size)
     grad_norm = (B.T @ w)[1:].abs().max().item() if X > 1 else 0.0
     if grad_norm > max(tol, 1e-9):

@@ -4,13 +4,16 @@ Mirror descent (seed eq. 24): μ_{k+1} = argmax_{μ∈Δ} ρ(μ) − D(μ‖μ_k
 Dual averaging (seed eq. 27; ρ is linear, so its averaged gradient is r):
 μ_{k+1} = argmax_{μ∈Δ} ρ(μ) − R(μ)/η_k.
 
-| call | algorithm (exact form) | solver |
-|---|---|---|
-| ``mirror_descent_step(..., "shannon")`` | REPS (eq. 32) | :func:`solve_reps_dual` |
-| ``mirror_descent_step(..., "conditional")`` | TRPO with the unified-view KL (eq. 35) | :func:`solve_soft_bellman` |
-| ``mirror_descent_step(..., "conditional", linearized=True)`` | eq. 36, MDP-E / tabular NPG | closed form |
-| ``dual_averaging_step(..., "conditional")`` | A3C's regularized problem (eqs. 37–38) | :func:`solve_soft_bellman`, uniform prior |
-| ``dual_averaging_step(..., "shannon")`` | DA with R_S | :func:`solve_reps_dual`, uniform q |
+* ``mirror_descent_step(..., "shannon")``: exact REPS (eq. 32), via
+  :func:`solve_reps_dual`;
+* ``mirror_descent_step(..., "conditional")``: exact TRPO with the unified-view KL
+  (eq. 35), via :func:`solve_soft_bellman`;
+* ``mirror_descent_step(..., "conditional", linearized=True)``: eq. 36, MDP-E /
+  tabular natural policy gradient, closed form;
+* ``dual_averaging_step(..., "conditional")``: A3C's regularized problem (eqs. 37–38),
+  :func:`solve_soft_bellman` with a uniform prior;
+* ``dual_averaging_step(..., "shannon")``: DA with R_S, :func:`solve_reps_dual` with a
+  uniform q.
 
 Here η is the *step size* (an inverse temperature): the seed's η in eqs. 32–36 is 1/η.
 
