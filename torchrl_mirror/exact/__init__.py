@@ -25,6 +25,7 @@ from torchrl_mirror.exact.steps import (
     linearized_step,
     mirror_descent_step,
 )
+from torchrl_mirror.exact.trace import METHODS, OptimalityTrace, optimality_trace
 
 __all__ = [
     "FiniteMDP",
@@ -50,4 +51,7 @@ __all__ = [
     "DIVERGENCES",
     "StepSizeSchedule",
     "SCHEDULE_KINDS",
+    "METHODS",
+    "OptimalityTrace",
+    "optimality_trace",
 ]
