@@ -342,13 +342,15 @@ class FiniteMDP:
         The returned ``rho`` is the exact evaluation of the extracted deterministic
         policy, so it is accurate to machine precision.
         """
+        from scipy import sparse
         from scipy.optimize import linprog
 
         X, A = self.n_states, self.n_actions
         P = self.P.numpy().reshape(X * A, X)
         r = self.r.numpy().reshape(X * A)
-        E = np.repeat(np.eye(X), A, axis=0)  # E[(x,a), y] = 1[x == y]
-        A_eq = np.vstack([(E - P).T, np.ones((1, X * A))])
+        E = sparse.csr_array(np.repeat(np.eye(X), A, axis=0))  # E[(x,a), y] = 1[x == y]
+        B = (E - sparse.csr_array(P)).tocsr()  # δ_V = r + P V − V = r − B V
+        A_eq = sparse.vstack([B.T, np.ones((1, X * A))]).tocsr()
         b_eq = np.concatenate([np.zeros(X), [1.0]])
         opts = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
         primal = linprog(
@@ -358,7 +360,7 @@ class FiniteMDP:
             raise RuntimeError(f"HiGHS failed on the primal LP: {primal.message}")
         # dual variables z = (ρ, V): minimise ρ s.t. -(ρ + (E - P) V) ≤ -r
         c = np.concatenate([[1.0], np.zeros(X)])
-        A_ub = -np.hstack([np.ones((X * A, 1)), E - P])
+        A_ub = -sparse.hstack([np.ones((X * A, 1)), B]).tocsr()
         dual = linprog(
             c, A_ub=A_ub, b_ub=-r, bounds=[(None, None)] * (X + 1), method="highs-ds", options=opts
         )
