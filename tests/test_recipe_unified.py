@@ -62,12 +62,20 @@ def test_recipe_rejects_bad_settings(tmp_path):
 
 
 def test_recipe_cli_reports_one_line_error(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, str(RECIPE), f"hydra.run.dir={tmp_path}", "schedule.kind=cosine"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode == 2
-    assert "error: schedule: schedule kind must be one of" in proc.stderr
-    assert "Traceback" not in proc.stderr
+    run_dir = tmp_path / "run"
+    for override, message in [
+        ("schedule.kind=cosine", "error: schedule: schedule kind must be one of"),
+        ("n_iterations=abc", "error: n_iterations must be an integer"),
+        ("garnet.branching=99", "error: garnet: branching must be in"),
+    ]:
+        proc = subprocess.run(
+            [sys.executable, str(RECIPE), f"hydra.run.dir={run_dir}", override],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert proc.returncode == 2, override
+        assert message in proc.stderr, proc.stderr
+        assert "Traceback" not in proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1
+        assert not run_dir.exists()  # no half-written run folder is left behind

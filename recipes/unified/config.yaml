@@ -17,16 +17,16 @@ river_swim:                  # FiniteMDP.river_swim: hard exploration chain
 methods: [reps, trpo_exact, trpo_linearized, da_conditional, da_shannon]
 
 schedule:                    # η_k of the mirror-descent methods (reps, trpo_*): the k-th step
-  kind: constant             # constant | linear | geometric
+  kind: geometric            # constant | linear | geometric
   step_size: 1.0             # η_1 (an inverse temperature; the seed's η is 1/step_size)
   ratio: 2.0                 # growth factor when kind=geometric
 
-da_schedule:                 # η_k of the dual-averaging methods: the k-th problem's weight.
-  kind: linear               # linear with the same step_size as a constant MD schedule
-  step_size: 1.0             # gives the same policies as MD: the equivalence, visibly
-  ratio: 2.0
+da_schedule:                 # η_k of the dual-averaging methods: the weight of the k-th problem
+  kind: cumulative           # cumulative: η_k = Σ_{j≤k} schedule(j), which makes DA retrace MD
+  step_size: 1.0             #   exactly (the unified view's equivalence, visible in the plot);
+  ratio: 2.0                 #   or constant | linear | geometric with these two fields
 
-n_iterations: 40
+n_iterations: 20
 target_gap: 1.0e-6           # the table reports the first k with ρ* − ρ(π_k) ≤ target_gap
 
 hydra:

@@ -14,6 +14,7 @@ Garnet and on RiverSwim, and writes to the Hydra run folder:
 from __future__ import annotations
 
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -21,7 +22,13 @@ import hydra
 import matplotlib
 from omegaconf import DictConfig, OmegaConf
 
-from torchrl_mirror.exact import METHODS, FiniteMDP, StepSizeSchedule, optimality_trace
+from torchrl_mirror.exact import (
+    METHODS,
+    CumulativeSchedule,
+    FiniteMDP,
+    StepSizeSchedule,
+    optimality_trace,
+)
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -38,24 +45,42 @@ def check_config(cfg: DictConfig) -> None:
     for method in cfg.methods:
         if method not in METHODS:
             raise ValueError(f"methods: unknown method {method!r}; choose from {sorted(METHODS)}")
-    if cfg.n_iterations < 1:
-        raise ValueError(f"n_iterations must be ≥ 1, got {cfg.n_iterations}")
-    if not cfg.target_gap > 0:
-        raise ValueError(f"target_gap must be > 0, got {cfg.target_gap}")
+    if not isinstance(cfg.n_iterations, int) or cfg.n_iterations < 1:
+        raise ValueError(f"n_iterations must be an integer ≥ 1, got {cfg.n_iterations!r}")
+    if not isinstance(cfg.target_gap, (int, float)) or not cfg.target_gap > 0:
+        raise ValueError(f"target_gap must be a number > 0, got {cfg.target_gap!r}")
 
 
 def make_schedule(section: str, cfg: DictConfig) -> StepSizeSchedule:
     try:
         return StepSizeSchedule(cfg.kind, float(cfg.step_size), float(cfg.ratio))
-    except ValueError as err:
+    except (TypeError, ValueError) as err:
         raise ValueError(f"{section}: {err}") from None
+
+
+def describe(schedule) -> str:
+    if isinstance(schedule, CumulativeSchedule):
+        return f"Σ_(j≤k) of the MD steps ({describe(schedule.base)})"
+    if schedule.kind == "geometric":
+        return f"η_k = {schedule.step_size:g}·{schedule.ratio:g}^(k−1)"
+    if schedule.kind == "linear":
+        return f"η_k = {schedule.step_size:g}·k"
+    return f"η_k = {schedule.step_size:g}"
 
 
 def run(cfg: DictConfig, out_dir: Path) -> dict:
     check_config(cfg)
     md_schedule = make_schedule("schedule", cfg.schedule)
-    da_schedule = make_schedule("da_schedule", cfg.da_schedule)
-    mdps = {name: BUILDERS[name](**cfg[name]) for name in cfg.mdps}
+    if cfg.da_schedule.kind == "cumulative":
+        da_schedule = CumulativeSchedule(md_schedule)
+    else:
+        da_schedule = make_schedule("da_schedule", cfg.da_schedule)
+    mdps = {}
+    for name in cfg.mdps:
+        try:
+            mdps[name] = BUILDERS[name](**cfg[name])
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{name}: {err}") from None
 
     # 1. every method on every MDP, from the uniform policy
     results = {}
@@ -76,14 +101,20 @@ def run(cfg: DictConfig, out_dir: Path) -> dict:
     fig, axes = plt.subplots(1, len(mdps), figsize=(5.5 * len(mdps), 4), squeeze=False)
     for ax, (name, traces) in zip(axes[0], results.items(), strict=True):
         for method, trace in traces.items():
-            style = "--" if method in DUAL_AVERAGING else "-"
+            dual = method in DUAL_AVERAGING  # drawn thin and dashed over their MD twins
             gaps = [max(g, 1e-16) for g in trace.gaps]
-            ax.semilogy(range(len(gaps)), gaps, style, label=method)
-        ax.axhline(cfg.target_gap, color="grey", lw=0.5)
-        ax.set(title=f"{name} {tuple(mdps[name].P.shape[:2])}", xlabel="iteration k",
-               ylabel="ρ* − ρ(π_k)")
+            ax.semilogy(range(len(gaps)), gaps, "--" if dual else "-", lw=1.2 if dual else 3,
+                        alpha=1.0 if dual else 0.55, label=method)
+        ax.axhline(cfg.target_gap, color="grey", lw=0.8, ls=":", label=f"target {cfg.target_gap:g}")
+        X, A = mdps[name].n_states, mdps[name].n_actions
+        ax.set(title=f"{name}: |X| = {X}, |A| = {A}", xlabel="iteration k",
+               ylabel="optimality gap ρ* − ρ(π_k)")
         ax.legend(fontsize=8)
-    fig.suptitle(f"MD schedule: {md_schedule}; DA schedule: {da_schedule}", fontsize=8)
+    fig.suptitle(
+        f"mirror descent (solid): {describe(md_schedule)};  dual averaging (dashed): "
+        f"{describe(da_schedule)}.  Gaps below 1e-16 are drawn at 1e-16.",
+        fontsize=8,
+    )
     fig.tight_layout()
     fig.savefig(out_dir / "optimality_gap.png", dpi=120)
     plt.close(fig)
@@ -121,7 +152,10 @@ def main(cfg: DictConfig) -> None:
     out_dir = Path(hydra.core.hydra_config.HydraConfig.get().runtime.output_dir)
     try:
         run(cfg, out_dir)
-    except ValueError as err:
+    except (ValueError, TypeError, RuntimeError) as err:
+        # Nothing of this run is worth keeping: remove the folder Hydra made for it.
+        if not any(p.suffix in {".png", ".md", ".json"} for p in out_dir.iterdir()):
+            shutil.rmtree(out_dir, ignore_errors=True)
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
 

@@ -172,3 +172,59 @@ def test_regularizer_identities(garnet):
     sparse[0] = 0.0
     assert torch.isfinite(R_S(sparse)) and torch.isfinite(R_C(sparse))
     assert D_S(mu, sparse) == float("inf")
+
+
+def test_low_precision_and_list_policies_are_accepted():
+    mdp = FiniteMDP.garnet(20, 4, 3, seed=0)
+    pi32 = torch.softmax(torch.randn(20, 4, generator=torch.Generator().manual_seed(0)), -1)
+    ev32 = mdp.evaluate(pi32)
+    ev64 = mdp.evaluate(pi32.double() / pi32.double().sum(-1, keepdim=True))
+    assert abs((ev32.rho - ev64.rho).item()) < 1e-12
+    assert abs(mdp.evaluate([[0.25] * 4] * 20).rho - mdp.evaluate(mdp.uniform_policy()).rho) < 1e-15
+    with pytest.raises(ValueError, match="within 1e-05"):
+        mdp.evaluate(pi32 * 1.01)
+
+
+def test_differentiable_policy_is_still_checked():
+    mdp = FiniteMDP.garnet(5, 2, 2, seed=0)
+    theta = torch.zeros(5, 3, dtype=torch.float64, requires_grad=True)
+    with pytest.raises(ValueError, match="policy must have shape"):
+        mdp.evaluate(torch.softmax(theta, -1))
+    bad = torch.full((5, 2), 0.4, dtype=torch.float64, requires_grad=True)
+    with pytest.raises(ValueError, match="rows must sum to 1"):
+        mdp.evaluate(bad)
+
+
+def test_multichain_mdp_solve_names_the_assumption():
+    P = np.zeros((2, 1, 2))
+    P[0, 0, 0] = P[1, 0, 1] = 1.0
+    with pytest.raises(ValueError, match="several recurrent classes"):
+        FiniteMDP(P, np.array([[0.0], [1.0]])).solve()
+
+
+def test_builder_arguments_must_be_integers():
+    with pytest.raises(ValueError, match="n_states must be an integer"):
+        FiniteMDP.garnet(5.5, 2, 1, seed=0)
+    with pytest.raises(ValueError, match="n_states must be an integer"):
+        FiniteMDP.river_swim(6.0)
+    with pytest.warns(UserWarning, match="7\\^n"):
+        FiniteMDP.river_swim(20)
+
+
+@pytest.mark.parametrize("step", [1e-8, 1e-6])
+def test_tiny_steps_barely_move_the_policy(step):
+    mdp = FiniteMDP.garnet(30, 4, 3, seed=0)
+    pi = mdp.uniform_policy()
+    for divergence in ("shannon", "conditional"):
+        nxt = mirror_descent_step(mdp, pi, step, divergence)
+        assert (nxt - pi).abs().max() < 10 * step
+
+
+def test_ill_conditioned_reps_step_raises_instead_of_answering_wrong():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mdp = FiniteMDP.river_swim(30)
+    with pytest.raises(RuntimeError, match="ill-conditioned|did not converge"):
+        mirror_descent_step(mdp, mdp.uniform_policy(), 1024.0, "shannon")

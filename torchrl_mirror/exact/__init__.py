@@ -17,7 +17,7 @@ from torchrl_mirror.exact.regularizers import (
     shannon_regularizer,
 )
 from torchrl_mirror.exact.reps_dual import RepsDualSolution, reps_dual, solve_reps_dual
-from torchrl_mirror.exact.schedules import SCHEDULE_KINDS, StepSizeSchedule
+from torchrl_mirror.exact.schedules import SCHEDULE_KINDS, CumulativeSchedule, StepSizeSchedule
 from torchrl_mirror.exact.soft_bellman import SoftBellmanSolution, solve_soft_bellman
 from torchrl_mirror.exact.steps import (
     DIVERGENCES,
@@ -50,6 +50,7 @@ __all__ = [
     "linearized_step",
     "DIVERGENCES",
     "StepSizeSchedule",
+    "CumulativeSchedule",
     "SCHEDULE_KINDS",
     "METHODS",
     "OptimalityTrace",

@@ -24,6 +24,7 @@ Example:
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -166,6 +167,10 @@ class FiniteMDP:
             >>> tuple(mdp.P.shape)
             (10, 3, 10)
         """
+        for name, value in (("n_states", n_states), ("n_actions", n_actions),
+                            ("branching", branching)):
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool):
+                raise ValueError(f"{name} must be an integer, got {value!r}")
         if n_states < 1 or n_actions < 1:
             raise ValueError(f"n_states and n_actions must be ≥ 1, got {n_states}, {n_actions}")
         if not 1 <= branching <= n_states:
@@ -192,8 +197,17 @@ class FiniteMDP:
             >>> FiniteMDP.river_swim(4).r[-1, 1].item()
             1.0
         """
+        if not isinstance(n_states, (int, np.integer)) or isinstance(n_states, bool):
+            raise ValueError(f"n_states must be an integer, got {n_states!r}")
         if n_states < 2:
             raise ValueError(f"river_swim needs n_states ≥ 2, got {n_states}")
+        if n_states > 15:
+            warnings.warn(
+                f"river_swim(n_states={n_states}): hitting times grow like 7^n, so the "
+                "average-reward bias of near-optimal policies outgrows float64 beyond about "
+                "15 states; exact solvers may raise RuntimeError at large step sizes",
+                stacklevel=2,
+            )
         X = n_states
         P = np.zeros((X, 2, X))
         for x in range(X):
@@ -221,7 +235,12 @@ class FiniteMDP:
         return torch.full((self.n_states, self.n_actions), 1.0 / self.n_actions, dtype=_DTYPE)
 
     def check_policy(self, pi: torch.Tensor) -> torch.Tensor:
-        """Return ``pi`` as float64 after checking shape, sign, finiteness and row sums."""
+        """Return ``pi`` as float64 after checking shape, sign, finiteness and row sums.
+
+        Rows must sum to 1 within 1e-9. A lower-precision policy (a float32 softmax, say)
+        is accepted within 1e-5 and renormalised in float64. Gradients flow through.
+        """
+        low_precision = isinstance(pi, torch.Tensor) and pi.dtype != _DTYPE
         pi = pi.to(_DTYPE) if isinstance(pi, torch.Tensor) else _as_float64("pi", pi)
         if pi.shape != (self.n_states, self.n_actions):
             raise ValueError(
@@ -233,10 +252,13 @@ class FiniteMDP:
         if (pi < 0).any():
             raise ValueError("policy has negative entries")
         row_error = (pi.sum(-1) - 1).abs().max().item()
-        if row_error > _ROW_SUM_TOL:
+        tolerance = 1e-5 if low_precision else _ROW_SUM_TOL
+        if row_error > tolerance:
             raise ValueError(
-                f"policy rows must sum to 1 within {_ROW_SUM_TOL:g} (max error {row_error:.3g})"
+                f"policy rows must sum to 1 within {tolerance:g} (max error {row_error:.3g})"
             )
+        if low_precision:
+            pi = pi / pi.sum(-1, keepdim=True)
         return pi
 
     def transition_matrix(self, pi: torch.Tensor) -> torch.Tensor:
@@ -301,7 +323,7 @@ class FiniteMDP:
 
     def stationary_distribution(self, pi: torch.Tensor) -> torch.Tensor:
         """ν_π: the unique ν with ν P_π = ν, Σ ν = 1, shape [X]."""
-        pi = self.check_policy(pi) if not pi.requires_grad else pi
+        pi = self.check_policy(pi)
         return self.solve_poisson(pi, (pi * self.r).sum(-1))[0]
 
     def evaluate(self, pi: torch.Tensor) -> PolicyEvaluation:
@@ -315,8 +337,7 @@ class FiniteMDP:
         Returns:
             :class:`PolicyEvaluation` with ρ, μ, ν, bias, Q and advantage.
         """
-        if not pi.requires_grad:
-            pi = self.check_policy(pi)
+        pi = self.check_policy(pi)
         nu, rho, h = self.solve_poisson(pi, (pi * self.r).sum(-1))
         q = self.r - rho + self.next_value(h)
         return PolicyEvaluation(
@@ -374,7 +395,14 @@ class FiniteMDP:
         visited = mu.sum(-1) > 1e-12
         action = torch.where(visited, mu.argmax(-1), greedy)
         pi = torch.nn.functional.one_hot(action, A).to(_DTYPE)
-        ev = self.evaluate(pi)
+        try:
+            ev = self.evaluate(pi)
+        except ValueError as err:
+            raise ValueError(
+                "the LP's optimal policy has several recurrent classes, but the exact "
+                "solvers assume every policy is unichain (mix in a uniform teleport, e.g. "
+                "FiniteMDP.garnet(..., teleport=0.05))"
+            ) from err
         return LPSolution(
             rho=ev.rho,
             mu=ev.mu,

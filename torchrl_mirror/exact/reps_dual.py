@@ -23,7 +23,7 @@ Example:
     >>> mdp = FiniteMDP.garnet(8, 3, branching=2, seed=1)
     >>> q = mdp.evaluate(mdp.uniform_policy()).mu
     >>> sol = solve_reps_dual(mdp, q, step_size=2.0)
-    >>> bool(sol.grad_norm < 1e-10)
+    >>> bool(sol.grad_norm < 1e-9)
     True
 """
 
@@ -49,7 +49,7 @@ class RepsDualSolution:
         policy_logits: η (r + P V*), the logits that turn π_q into the implied policy
             π_{k+1} ∝ π_q exp(η (r + P V*)), shape [X, A].
         iterations: Newton iterations used.
-        grad_norm: max |∂g/∂V| at the returned V (the flow imbalance of μ).
+        grad_norm: max |∂g/∂V| at the returned V (the absolute flow imbalance of μ).
     """
 
     values: torch.Tensor
@@ -70,8 +70,10 @@ def _check_step_size(step_size: float) -> float:
 def reps_dual(
     mdp: FiniteMDP, reference: torch.Tensor, step_size: float, values: torch.Tensor
 ) -> torch.Tensor:
-    r"""g(V) = (1/η) log Σ_{x,a} q(x,a) exp(η δ_V(x,a)), differentiable in ``values``."""
-    z = torch.log(reference) + step_size * mdp.bellman_error(values)
+    r"""g(V) = (1/η) log Σ_{x,a} q(x,a) exp(η δ_V(x,a)) with q normalised to sum to 1,
+    differentiable in ``values``."""
+    step_size = _check_step_size(step_size)
+    z = torch.log(reference / reference.sum()) + step_size * mdp.bellman_error(values)
     return torch.logsumexp(z.reshape(-1), 0) / step_size
 
 
@@ -80,31 +82,39 @@ def solve_reps_dual(
     reference: torch.Tensor,
     step_size: float,
     initial_values: torch.Tensor | None = None,
-    tol: float = 1e-12,
-    max_iterations: int = 200,
+    tol: float = 1e-10,
+    max_iterations: int = 2000,
 ) -> RepsDualSolution:
     r"""Minimise the REPS dual g(V) over V with V(x0) = 0.
 
-    Damped Newton (Levenberg–Marquardt) from ``initial_values``. If that stalls (for a
-    large step the weights are nearly one-hot and the Hessian nearly singular), it
-    restarts with continuation in η: solve at a step small enough that exp(η δ) stays
-    spread out, then multiply the step by 4, warm-starting from the previous V, until it
-    reaches ``step_size``.
+    Newton's method with Levenberg–Marquardt damping on the Jacobi-scaled Hessian (so
+    states of tiny mass are solved as accurately as heavy ones), from
+    ``initial_values``. If that stalls — for a large step the weights are nearly one-hot
+    and the Hessian nearly singular — it restarts with continuation in η: solve at a
+    step small enough that exp(η δ) stays spread out, then multiply the step by 4,
+    warm-starting from the previous V, until it reaches ``step_size``.
 
     Args:
         mdp: the known MDP.
-        reference: q, a non-negative measure on X × A, shape [X, A] (μ_k for mirror
-            descent; uniform for dual averaging with R_S).
+        reference: q, a non-negative measure on X × A with positive mass, shape [X, A]
+            (μ_k for mirror descent; uniform for dual averaging with R_S). It is
+            normalised to sum to 1.
         step_size: η > 0, the mirror-descent step (inverse temperature).
         initial_values: a starting V, shape [X] (the bias of π_k is a good one).
-        tol: stop when the flow imbalance max |∂g/∂V| is below ``tol``.
-        max_iterations: Newton iterations (all stages together) before giving up with
-            ``RuntimeError``.
+        tol: converged when every state's flow imbalance |inflow − outflow| under
+            μ^V is at most ``tol`` times its outflow (states with no mass at all are
+            exempt). Never below the round-off floor 1e3·eps·η·span(r).
+        max_iterations: Newton iterations (all stages together).
+
+    Raises:
+        RuntimeError: if ``tol`` is not reached within ``max_iterations``.
     """
     step_size = _check_step_size(step_size)
     X, A = mdp.n_states, mdp.n_actions
     if reference.shape != (X, A) or (reference < 0).any() or not torch.isfinite(reference).all():
         raise ValueError(f"reference must be a non-negative finite [X, A] = [{X}, {A}] tensor")
+    if not reference.sum() > 0:
+        raise ValueError("reference must have positive total mass")
     log_q = torch.log(reference.to(torch.float64) / reference.sum()).reshape(-1)
     E = torch.eye(X, dtype=torch.float64).repeat_interleave(A, dim=0)  # E[(x,a), y]
     B = mdp.P.reshape(X * A, X) - E  # δ_V = r + B V
@@ -118,61 +128,90 @@ def solve_reps_dual(
         z = log_q + eta * (r + B @ V)
         return torch.logsumexp(z, 0) / eta, torch.softmax(z, 0)
 
+    def imbalance(w: torch.Tensor) -> tuple[torch.Tensor, float]:
+        """∂g/∂V (inflow − outflow) and the largest relative imbalance over x ≠ x0."""
+        grad = B.T @ w
+        if X == 1:
+            return grad, 0.0
+        outflow = E.T @ w
+        relative = torch.where(
+            (outflow > 0) | (grad != 0), grad.abs() / outflow.clamp_min(1e-300), 0.0
+        )
+        return grad, relative[1:].max().item()
+
     def newton(V: torch.Tensor, eta: float, budget: int, tol: float) -> tuple[torch.Tensor, int]:
         g, w = objective(V, eta)
-        grad = B.T @ w
-        scale = 4.0 * eta  # ∇²g ≼ η max‖b − b̄‖² ≤ 4η: damping is measured against it
+        grad, worst = imbalance(w)
         damping = 1e-8
+        # Trust region in V: a change of 1/η in V changes a weight by a factor e, so
+        # steps are clipped to ‖ΔV‖∞ ≤ radius ≤ 30/η.
+        max_radius = 30.0 / eta
+        radius = max_radius
         used = 0
-        while used < budget and X > 1 and grad[1:].abs().max().item() > tol:
+        while used < budget and worst > tol:
             used += 1
-            # ∇²g = η Σ w (b − b̄)(b − b̄)ᵀ, centred so it stays PSD when w concentrates.
+            # ∇²g = η Σ w (b − b̄)(b − b̄)ᵀ, centred so it stays PSD when w concentrates;
+            # Jacobi scaling S H S has a unit diagonal whatever the states' masses.
             Bc = (B[:, 1:] - grad[1:]) * w.sqrt()[:, None]
             H = eta * (Bc.T @ Bc)
-            grad_size = grad[1:].abs().max()
+            scale = H.diagonal().clamp_min(1e-300).rsqrt()
+            H_scaled = scale[:, None] * H * scale[None, :]
             accepted = False
-            while damping <= 1e30:
+            while radius > 1e-18 / eta:
                 direction = torch.zeros_like(V)
-                direction[1:] = -torch.linalg.solve(H + damping * scale * eye, grad[1:])
+                direction[1:] = -scale * torch.linalg.solve(
+                    H_scaled + damping * eye, scale * grad[1:]
+                )
+                length = direction.abs().max().item()
+                if not length <= radius:
+                    direction = direction * (radius / length) if length == length else direction
                 g_new, w_new = objective(V + direction, eta)
-                grad_new = B.T @ w_new
+                grad_new, worst_new = imbalance(w_new)
                 # Armijo decrease, or — once g no longer resolves the decrease in float64
-                # — a smaller gradient at an unchanged g.
+                # — a clearly smaller imbalance at an unchanged g.
                 flat = (g_new - g).abs() <= 1e-15 * max(1.0, g.abs().item())
-                if g_new <= g + 1e-4 * (grad @ direction) or (
-                    flat and grad_new[1:].abs().max() < grad_size
+                if torch.isfinite(g_new) and (
+                    g_new <= g + 1e-4 * (grad @ direction) or (flat and worst_new < 0.5 * worst)
                 ):
                     accepted = True
                     break
-                damping *= 10.0
+                damping = min(damping * 10.0, 1e30)
+                radius *= 0.5
             if not accepted:
                 break  # no further progress is possible at this precision
-            V, g, w, grad = V + direction, g_new, w_new, grad_new
+            V, g, w, grad, worst = V + direction, g_new, w_new, grad_new, worst_new
             damping = max(damping / 10.0, 1e-12)
+            radius = min(2.0 * radius, max_radius)
         return V, used
 
     # First try the target step directly from the initial V (a warm start is often
     # enough); if that stalls, restart with continuation from a small step.
     V0 = V
-    V, iterations = newton(V0, step_size, min(30, max_iterations), tol)
+    # z = log q + η δ carries a round-off of about eps·η·|δ|, which bounds the relative
+    # accuracy of the weights: the tolerance is never asked below that floor.
+    floor = 1e3 * torch.finfo(torch.float64).eps * step_size * max(1.0, (r.max() - r.min()).item())
+    tol = max(tol, floor)
+    # Newton converges quadratically, so aim 100× below tol where round-off allows.
+    target = tol * 1e-2
+    V, iterations = newton(V0, step_size, min(30, max_iterations), target)
     g, w = objective(V, step_size)
-    if X > 1 and (B.T @ w)[1:].abs().max().item() > tol:
+    if imbalance(w)[1] > tol:
         spread = (r + B @ V0).max() - (r + B @ V0).min()
         eta = min(step_size, 4.0 / max(spread.item(), 1e-12))
         V = V0
         while iterations < max_iterations:
             final = eta >= step_size
-            V, used = newton(V, eta, max_iterations - iterations, tol if final else 1e-8)
+            V, used = newton(V, eta, max_iterations - iterations, target if final else 1e-6)
             iterations += used
             if final:
                 break
             eta = min(step_size, 4.0 * eta)
     g, w = objective(V, step_size)
-    grad_norm = (B.T @ w)[1:].abs().max().item() if X > 1 else 0.0
-    if grad_norm > max(tol, 1e-9):
+    grad, worst = imbalance(w)
+    if not worst <= tol:
         raise RuntimeError(
-            f"REPS dual did not converge: flow imbalance {grad_norm:.3g} after "
-            f"{iterations} Newton steps (step_size={step_size})"
+            f"REPS dual did not converge: relative flow imbalance {worst:.3g} > tol={tol:g} "
+            f"after {iterations} Newton steps (step_size={step_size:g})"
         )
     return RepsDualSolution(
         values=V,
@@ -180,5 +219,5 @@ def solve_reps_dual(
         mu=w.reshape(X, A),
         policy_logits=step_size * (mdp.r + mdp.next_value(V)),
         iterations=iterations,
-        grad_norm=grad_norm,
+        grad_norm=grad[1:].abs().max().item() if X > 1 else 0.0,
     )

@@ -1,7 +1,7 @@
 r"""Step-size schedules η_1, η_2, … for iterating exact mirror descent and dual averaging.
 
 Exact mirror descent with steps η_1..η_K equals one regularized problem with the
-cumulative step Σ_{j≤K} η_j (THEORY.md, "Equivalence"), so the gap after K steps is at
+cumulative step Σ_{j≤K} η_j (docs/theory.md), so the gap after K steps is at
 most D(μ*‖μ_1) / Σ_{j≤K} η_j: constant steps give O(1/K), linearly growing steps
 O(1/K²), geometric steps a linear (exponential) rate. Dual averaging uses η_k itself as
 the weight of the k-th problem and converges only if η_k → ∞.
@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["StepSizeSchedule", "SCHEDULE_KINDS"]
+__all__ = ["StepSizeSchedule", "CumulativeSchedule", "SCHEDULE_KINDS"]
 
 SCHEDULE_KINDS = ("constant", "linear", "geometric")
 
@@ -58,4 +58,25 @@ class StepSizeSchedule:
 
     def cumulative(self, k: int) -> float:
         """Σ_{j≤k} η_j."""
+        return float(sum(self(j) for j in range(1, k + 1)))
+
+
+@dataclass(frozen=True)
+class CumulativeSchedule:
+    """η_k = Σ_{j≤k} base(j): the dual-averaging weights that reproduce mirror descent
+    with steps ``base`` exactly (MD with η_1..η_k equals one problem with Σ η_j).
+
+    Example:
+        >>> CumulativeSchedule(StepSizeSchedule("constant", 2.0))(3)
+        6.0
+    """
+
+    base: StepSizeSchedule
+
+    def __call__(self, k: int) -> float:
+        if k < 1:
+            raise ValueError(f"step index k starts at 1, got {k}")
+        return self.base.cumulative(k)
+
+    def cumulative(self, k: int) -> float:
         return float(sum(self(j) for j in range(1, k + 1)))

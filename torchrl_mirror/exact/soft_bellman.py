@@ -71,8 +71,8 @@ def solve_soft_bellman(
         mdp: the known MDP.
         prior: p, a policy [X, A] (π_k for mirror descent, uniform for dual averaging).
         step_size: η > 0 (inverse temperature).
-        tol: stop when the Bellman residual (sup norm) is below ``tol`` times
-            max(1, max|r|).
+        tol: stop when the Bellman residual (sup norm) is below
+            ``tol · max(1, max|r|) · max(1, 1/η)`` (the backup's round-off grows as 1/η).
         max_iterations: Newton steps before giving up with ``RuntimeError``.
     """
     step_size = float(step_size)
@@ -80,7 +80,8 @@ def solve_soft_bellman(
         raise ValueError(f"step_size must be a positive finite number, got {step_size}")
     prior = mdp.check_policy(prior)
     log_prior = torch.log(prior)
-    threshold = tol * max(1.0, mdp.r.abs().max().item())
+    # (T V)(x) = (1/η) logsumexp(log p + η Q) carries a round-off of about eps/η.
+    threshold = tol * max(1.0, mdp.r.abs().max().item()) * max(1.0, 1.0 / step_size)
 
     def soft_greedy(V: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         logits = log_prior + step_size * (mdp.r + mdp.next_value(V))

@@ -45,12 +45,38 @@ def _check_kind(name: str, value: str) -> str:
     return value
 
 
+def _check_step_size(step_size: float) -> float:
+    if not (float(step_size) > 0 and float(step_size) < float("inf")):
+        raise ValueError(f"step_size must be a positive finite number, got {step_size}")
+    return float(step_size)
+
+
+def _checked_implied_policy(
+    mdp: FiniteMDP, logits: torch.Tensor, mu: torch.Tensor
+) -> torch.Tensor:
+    """The policy implied by a REPS dual solution, checked against the dual's μ.
+
+    The dual determines V only where μ has mass; in states whose mass underflows, the
+    implied policy could be arbitrary. Its exact stationary μ must reproduce the dual's.
+    """
+    pi = torch.softmax(logits, -1)
+    error = (mdp.evaluate(pi).mu - mu).abs().max().item()
+    if error > 1e-8:
+        raise RuntimeError(
+            f"the REPS dual's μ and the stationary μ of its implied policy differ by "
+            f"{error:.3g}: the step is too ill-conditioned for float64 (try a smaller "
+            "step_size or a smaller MDP)"
+        )
+    return pi
+
+
 def linearized_step(mdp: FiniteMDP, pi: torch.Tensor, step_size: float) -> torch.Tensor:
     r"""π_{k+1}(a|x) ∝ π_k(a|x) exp(η A^{π_k}(x,a)) (seed eq. 36 with its η = 1/step_size).
 
     Mirror descent with D_C where the new ν is replaced by the old ν_k: the MDP-E
     experts update (Even-Dar, Kakade & Mansour 2009), tabular natural policy gradient.
     """
+    step_size = _check_step_size(step_size)
     pi = mdp.check_policy(pi)
     advantage = mdp.evaluate(pi).advantage
     return torch.softmax(torch.log(pi) + step_size * advantage, -1)
@@ -76,8 +102,7 @@ def mirror_descent_step(
         π_{k+1}, shape [X, A], rows summing to 1.
     """
     _check_kind("divergence", divergence)
-    if not (float(step_size) > 0 and float(step_size) < float("inf")):
-        raise ValueError(f"step_size must be a positive finite number, got {step_size}")
+    step_size = _check_step_size(step_size)
     pi = mdp.check_policy(pi)
     if linearized:
         if divergence != "conditional":
@@ -90,7 +115,7 @@ def mirror_descent_step(
         return solve_soft_bellman(mdp, pi, step_size).pi
     ev = mdp.evaluate(pi)
     sol = solve_reps_dual(mdp, ev.mu, step_size, initial_values=ev.bias)
-    return torch.softmax(torch.log(pi) + sol.policy_logits, -1)
+    return _checked_implied_policy(mdp, torch.log(pi) + sol.policy_logits, sol.mu)
 
 
 def dual_averaging_step(
@@ -107,8 +132,9 @@ def dual_averaging_step(
         The optimal policy of the regularized problem, shape [X, A].
     """
     _check_kind("regularizer", regularizer)
+    step_size = _check_step_size(step_size)
     if regularizer == "conditional":
         return solve_soft_bellman(mdp, mdp.uniform_policy(), step_size).pi
     uniform_joint = torch.full_like(mdp.r, 1.0 / mdp.r.numel())
     sol = solve_reps_dual(mdp, uniform_joint, step_size)
-    return torch.softmax(sol.policy_logits, -1)
+    return _checked_implied_policy(mdp, sol.policy_logits, sol.mu)
