@@ -1,0 +1,173 @@
+"""Plumbing shared by the policy LossModules: checks, reductions, distributions."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+
+import torch
+from tensordict import TensorDictBase, TensorDictParams
+from tensordict.nn import ProbabilisticTensorDictModule, TensorDictModule
+from torch import distributions as D
+from torchrl.data import (
+    Binary,
+    Categorical,
+    Composite,
+    MultiCategorical,
+    MultiOneHot,
+    OneHot,
+    TensorSpec,
+)
+from torchrl.objectives import LossModule
+
+__all__ = [
+    "REDUCTIONS",
+    "check_positive",
+    "check_reduction",
+    "reduce",
+    "distribution_class_of",
+    "check_actor_matches_action_spec",
+    "PolicyLossModule",
+]
+
+REDUCTIONS = ("mean", "sum", "none")
+_DISCRETE_SPECS = (Categorical, OneHot, MultiOneHot, MultiCategorical, Binary)
+
+
+def check_positive(name: str, value: float | torch.Tensor) -> float:
+    """Return ``value`` as a float, raising ``ValueError`` naming ``name`` unless > 0."""
+    number = float(value)
+    if not (number > 0 and math.isfinite(number)):
+        raise ValueError(f"{name} must be a positive finite number, got {value}")
+    return number
+
+
+def check_reduction(reduction: str) -> str:
+    if reduction not in REDUCTIONS:
+        raise ValueError(f"reduction must be one of {REDUCTIONS}, got {reduction!r}")
+    return reduction
+
+
+def reduce(values: torch.Tensor, reduction: str) -> torch.Tensor:
+    """Mean, sum or no reduction of per-example values."""
+    if reduction == "mean":
+        return values.mean()
+    if reduction == "sum":
+        return values.sum()
+    return values
+
+
+def distribution_class_of(actor: TensorDictModule) -> type | None:
+    """The distribution class of the ProbabilisticTensorDictModule inside ``actor``."""
+    for module in actor.modules():
+        if isinstance(module, ProbabilisticTensorDictModule):
+            cls = module.distribution_class
+            return getattr(cls, "func", cls)  # functools.partial
+    return None
+
+
+def _is_discrete_class(cls: type | None) -> bool:
+    return isinstance(cls, type) and issubclass(cls, (D.Categorical, D.OneHotCategorical))
+
+
+def check_actor_matches_action_spec(
+    actor: TensorDictModule, action_spec: TensorSpec | None, loss_name: str
+) -> None:
+    """Raise ``ValueError`` when the actor's distribution cannot serve the action spec."""
+    if action_spec is None:
+        spec = getattr(actor, "spec", None)
+        if isinstance(spec, Composite) and "action" in spec:
+            action_spec = spec["action"]
+        elif isinstance(spec, TensorSpec) and not isinstance(spec, Composite):
+            action_spec = spec
+    if action_spec is None:
+        return
+    cls = distribution_class_of(actor)
+    if cls is None:
+        raise ValueError(f"{loss_name}: the actor has no ProbabilisticTensorDictModule")
+    spec_discrete = isinstance(action_spec, _DISCRETE_SPECS)
+    if spec_discrete and not _is_discrete_class(cls):
+        raise ValueError(
+            f"{loss_name}: the actor's distribution {cls.__name__} is continuous but the "
+            f"action spec is discrete ({type(action_spec).__name__}); use a Categorical or "
+            "OneHotCategorical actor"
+        )
+    if not spec_discrete and _is_discrete_class(cls):
+        raise ValueError(
+            f"{loss_name}: the actor's distribution {cls.__name__} is discrete but the "
+            f"action spec is continuous ({type(action_spec).__name__}); use a Normal, "
+            "TanhNormal or IndependentNormal actor"
+        )
+
+
+class PolicyLossModule(LossModule):
+    """Base for losses of a TorchRL ``ProbabilisticActor``.
+
+    Holds the actor functionally (``actor_network_params``, TorchRL's convention) and
+    rebuilds the current and the behaviour distributions of a batch.
+    """
+
+    actor_network: TensorDictModule
+    actor_network_params: TensorDictParams
+    target_actor_network_params: TensorDictParams
+
+    def _init_actor(self, actor_network: TensorDictModule, action_spec: TensorSpec | None):
+        if not isinstance(actor_network, TensorDictModule):
+            raise TypeError(
+                f"{type(self).__name__}: actor_network must be a TensorDictModule "
+                f"(a TorchRL ProbabilisticActor), got {type(actor_network).__name__}"
+            )
+        check_actor_matches_action_spec(actor_network, action_spec, type(self).__name__)
+        self.convert_to_functional(actor_network, "actor_network")
+
+    def _actor_context(self):
+        return (
+            self.actor_network_params.to_module(self.actor_network)
+            if self.actor_network_params is not None
+            else contextlib.nullcontext()
+        )
+
+    def _require(self, tensordict: TensorDictBase, key, what: str) -> torch.Tensor:
+        value = tensordict.get(key, None)
+        if value is None:
+            raise KeyError(
+                f"{type(self).__name__}: the batch has no {key!r} ({what}); "
+                f"set another key with .set_keys(...)"
+            )
+        return value
+
+    @staticmethod
+    def per_state(values: torch.Tensor, tensordict: TensorDictBase) -> torch.Tensor:
+        """Sum the action dimensions a factorised distribution (a plain ``Normal`` over a
+        vector action) leaves beyond the batch: one value per state."""
+        extra = values.ndim - tensordict.batch_dims
+        return values.sum(tuple(range(-extra, 0))) if extra > 0 else values
+
+    def current_dist(self, tensordict: TensorDictBase) -> D.Distribution:
+        """π_θ(·|s) on the batch's observations (stored parameters are not used)."""
+        missing = [k for k in self.actor_network.in_keys if k not in tensordict.keys(True)]
+        if missing:
+            raise KeyError(
+                f"{type(self).__name__}: the batch has no actor input {missing[0]!r}; "
+                f"the actor reads {self.actor_network.in_keys}"
+            )
+        inputs = tensordict.select(*self.actor_network.in_keys, strict=False).copy()
+        with self._actor_context():
+            return self.actor_network.get_dist(inputs)
+
+    def behaviour_dist(self, tensordict: TensorDictBase) -> D.Distribution:
+        """q(·|s): the policy that collected the batch, rebuilt from the distribution
+        parameters the collector stored in it (e.g. ``logits`` or ``loc``/``scale``)."""
+        prob_module = next(
+            m for m in self.actor_network.modules() if isinstance(m, ProbabilisticTensorDictModule)
+        )
+        keys = list(prob_module.in_keys)
+        missing = [k for k in keys if k not in tensordict.keys(True)]
+        if missing:
+            raise KeyError(
+                f"{type(self).__name__}: the batch has no stored distribution parameter "
+                f"{missing[0]!r} of the behaviour policy; collect with an actor that writes "
+                f"{keys} into the batch"
+            )
+        with torch.no_grad():
+            return self.actor_network.build_dist_from_params(tensordict.select(*keys).copy())

@@ -1,0 +1,161 @@
+r"""The Shannon divergence D_S in its sample form: the REPS dual as a LossModule.
+
+Mirror descent with D_S on state-action distributions (seed eq. 32) is REPS. From a batch
+(s_i, a_i, r_i, s'_i) ∼ q its constrained form max ρ s.t. D_S(μ‖q) ≤ ε has the dual
+(Peters, Mülling & Altün 2010; temperature η_P = 1/η):
+
+    ĝ(V, η_P) = η_P ε + η_P log (1/N) Σ_i exp(δ̂_i / η_P),
+    δ̂_i = r_i + γ V(s'_i) − V(s_i)      (γ = 1: average reward, the unified view).
+
+Minimising ĝ over V (a TorchRL value network, e.g. linear in features) and η_P > 0 gives
+the weights w_i ∝ exp(δ̂_i/η_P) of the next state-action distribution; the policy is then
+fitted by weighted maximum likelihood max Σ w_i log π(a_i|s_i) (:meth:`weights`).
+
+Example:
+    >>> import torch
+    >>> from tensordict import TensorDict
+    >>> from tensordict.nn import TensorDictModule
+    >>> value = TensorDictModule(torch.nn.Linear(3, 1), ["observation"], ["state_value"])
+    >>> loss = REPSDualLoss(value, epsilon=0.5)
+    >>> batch = TensorDict({"observation": torch.randn(16, 3),
+    ...     "next": {"observation": torch.randn(16, 3), "reward": torch.randn(16, 1),
+    ...              "terminated": torch.zeros(16, 1, dtype=torch.bool)}}, [16])
+    >>> out = loss(batch)
+    >>> bool(torch.isfinite(out["loss_reps_dual"])) and float(out["temperature"]) == 1.0
+    True
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule
+from tensordict.utils import NestedKey
+from torchrl.objectives import LossModule
+
+from torchrl_mirror.objectives.common import check_positive
+from torchrl_mirror.objectives.functional import RepsDualExtras, reps_dual
+
+__all__ = ["REPSDualLoss"]
+
+
+class REPSDualLoss(LossModule):
+    """The sample REPS dual ĝ(V, η_P) (the D_S step of the unified view).
+
+    Args:
+        value_network: V, a TensorDictModule writing ``state_value`` from the observation.
+        epsilon: the bound ε > 0 on D_S(μ‖q) (a schedulable buffer).
+        initial_temperature: η_P at the start (> 0).
+        learn_temperature: minimise over η_P too (REPS); ``False`` keeps η_P fixed, which
+            is the penalised mirror-descent step with step size 1/η_P.
+        discount: γ in δ̂; ``1.0`` is the average-reward form.
+
+    Outputs: ``loss_reps_dual`` (ĝ), ``temperature`` (η_P), ``kl`` (realised KL of the
+    reweighted batch, to compare with ε), ``ess`` (effective sample size fraction),
+    ``bellman_error_mean``.
+    """
+
+    OUTPUTS = ("loss_reps_dual", "temperature", "kl", "ess", "bellman_error_mean")
+
+    @dataclass
+    class _AcceptedKeys:
+        """Keys read from the batch.
+
+        Attributes:
+            value: V's output key. Default ``"state_value"``.
+            reward: read under ``"next"``. Default ``"reward"``.
+            terminated: read under ``"next"``; V(s') is dropped where true.
+        """
+
+        value: NestedKey = "state_value"
+        reward: NestedKey = "reward"
+        terminated: NestedKey = "terminated"
+
+    default_keys = _AcceptedKeys
+    tensor_keys: _AcceptedKeys
+
+    def __init__(
+        self,
+        value_network: TensorDictModule,
+        *,
+        epsilon: float = 0.5,
+        initial_temperature: float = 1.0,
+        learn_temperature: bool = True,
+        discount: float = 1.0,
+    ) -> None:
+        super().__init__()
+        check_positive("epsilon", epsilon)
+        check_positive("initial_temperature", initial_temperature)
+        if not 0.0 < discount <= 1.0:
+            raise ValueError(f"discount must be in (0, 1], got {discount}")
+        self.value_network = value_network
+        self.discount = float(discount)
+        self.register_coeff_buffer("epsilon", float(epsilon))
+        log_t = torch.tensor(math.log(initial_temperature))
+        if learn_temperature:
+            self.log_temperature = torch.nn.Parameter(log_t)
+        else:
+            self.register_buffer("log_temperature", log_t)
+
+    @property
+    def temperature(self) -> torch.Tensor:
+        """η_P = exp(log η_P) > 0."""
+        return self.log_temperature.exp()
+
+    @property
+    def in_keys(self) -> list[NestedKey]:
+        keys = list(self.value_network.in_keys)
+        return [*keys, *[("next", k) for k in keys], ("next", self.tensor_keys.reward)]
+
+    @property
+    def out_keys(self) -> list[str]:
+        return list(self.OUTPUTS)
+
+    def _forward_value_estimator_keys(self, **kwargs) -> None:
+        pass
+
+    def _value(self, tensordict: TensorDictBase) -> torch.Tensor:
+        inputs = tensordict.select(*self.value_network.in_keys, strict=False).copy()
+        missing = [k for k in self.value_network.in_keys if k not in inputs.keys(True)]
+        if missing:
+            raise KeyError(f"REPSDualLoss: the batch has no value input {missing[0]!r}")
+        return self.value_network(inputs).get(self.tensor_keys.value).reshape(-1)
+
+    def bellman_error(self, tensordict: TensorDictBase) -> torch.Tensor:
+        """δ̂_i = r_i + γ V(s'_i) − V(s_i), shape [N], differentiable in V."""
+        nxt = tensordict.get("next", None)
+        if nxt is None or nxt.get(self.tensor_keys.reward, None) is None:
+            raise KeyError(f"REPSDualLoss: the batch has no ('next', {self.tensor_keys.reward!r})")
+        reward = nxt.get(self.tensor_keys.reward).reshape(-1)
+        next_value = self._value(nxt)
+        terminated = nxt.get(self.tensor_keys.terminated, None)
+        if terminated is not None:
+            next_value = next_value * (~terminated.reshape(-1)).to(next_value.dtype)
+        delta = reward.to(next_value.dtype) + self.discount * next_value - self._value(tensordict)
+        if not torch.isfinite(delta).all():
+            raise ValueError("REPSDualLoss: non-finite Bellman errors (check rewards and V)")
+        return delta
+
+    def dual(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, RepsDualExtras]:
+        """(ĝ, extras) on the batch."""
+        return reps_dual(self.bellman_error(tensordict), self.temperature, self.epsilon)
+
+    @torch.no_grad()
+    def weights(self, tensordict: TensorDictBase) -> torch.Tensor:
+        """Normalised weights w_i / Σ w of the reweighted distribution, shape [N]."""
+        return self.dual(tensordict)[1].weights
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        value, extras = self.dual(tensordict)
+        delta_mean = extras.weights.new_tensor(0.0)
+        values = {
+            "loss_reps_dual": value,
+            "temperature": self.temperature.detach(),
+            "kl": extras.kl,
+            "ess": extras.ess,
+            "bellman_error_mean": delta_mean,
+        }
+        return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])

@@ -1,0 +1,260 @@
+r"""The policy-gradient surrogate (seed eqs. 11, 43) and a critic loss, as LossModules.
+
+L(θ) = Ê[π_θ(a|s)/q(a|s) · Â(s, a)], with q the behaviour policy whose log-probability
+the collector stored (``action_log_prob``). At θ = θ_old its gradient is Lemma 2's
+policy gradient. When the batch has no ``advantage``, TorchRL's GAE (or any value
+estimator set with :meth:`make_value_estimator`) computes it from the critic.
+
+Example:
+    >>> import torch
+    >>> from tensordict import TensorDict
+    >>> from tensordict.nn import TensorDictModule
+    >>> from torchrl.modules import ProbabilisticActor
+    >>> actor = ProbabilisticActor(
+    ...     TensorDictModule(torch.nn.Linear(3, 2), ["observation"], ["logits"]),
+    ...     in_keys=["logits"], distribution_class=torch.distributions.Categorical)
+    >>> batch = TensorDict({"observation": torch.randn(8, 3), "action": torch.zeros(8).long(),
+    ...     "action_log_prob": torch.full((8,), -0.7), "advantage": torch.ones(8, 1)}, [8])
+    >>> out = SurrogateLoss(actor)(batch)
+    >>> out["loss_surrogate"].shape
+    torch.Size([])
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule
+from tensordict.utils import NestedKey
+from torchrl.data import TensorSpec
+from torchrl.objectives import LossModule
+from torchrl.objectives.utils import ValueEstimators, dispatch_value_estimator, distance_loss
+
+from torchrl_mirror.objectives.common import (
+    PolicyLossModule,
+    check_positive,
+    check_reduction,
+    reduce,
+)
+from torchrl_mirror.objectives.functional import importance_weighted_surrogate
+
+__all__ = ["SurrogateLoss", "CriticLoss"]
+
+_SUPPORTED = (ValueEstimators.TD0, ValueEstimators.TD1, ValueEstimators.TDLambda,
+              ValueEstimators.GAE)
+
+
+@dataclass
+class _ValueKeys:
+    """Keys read from the batch.
+
+    Attributes:
+        advantage: Â; computed by the value estimator when absent. Default ``"advantage"``.
+        value_target: the critic's regression target. Default ``"value_target"``.
+        value: the critic's output. Default ``"state_value"``.
+        action: the action taken. Default ``"action"``.
+        sample_log_prob: log q(a|s) stored by the collector. Default ``"action_log_prob"``.
+        reward, done, terminated: read by the value estimator under ``"next"``.
+    """
+
+    advantage: NestedKey = "advantage"
+    value_target: NestedKey = "value_target"
+    value: NestedKey = "state_value"
+    action: NestedKey = "action"
+    sample_log_prob: NestedKey = "action_log_prob"
+    reward: NestedKey = "reward"
+    done: NestedKey = "done"
+    terminated: NestedKey = "terminated"
+
+
+class _ValueEstimatorMixin:
+    """make_value_estimator for losses that hold ``critic_network`` (GAE by default)."""
+
+    default_value_estimator = ValueEstimators.GAE
+    critic_network: TensorDictModule | None
+
+    def make_value_estimator(self, value_type: ValueEstimators = None, **hyperparams):
+        if self.critic_network is None:
+            raise ValueError(
+                f"{type(self).__name__}: a value estimator needs critic_network; pass one, "
+                "or put 'advantage' and 'value_target' in the batch"
+            )
+        value_type, hp = self._prepare_value_estimator_kwargs(value_type, **hyperparams)
+        if value_type is None:
+            return self
+        keys = self.tensor_keys
+        dispatch_value_estimator(
+            self,
+            value_type,
+            supported=_SUPPORTED,
+            tensor_keys={
+                "advantage": keys.advantage,
+                "value_target": keys.value_target,
+                "value": keys.value,
+                "reward": keys.reward,
+                "done": keys.done,
+                "terminated": keys.terminated,
+            },
+            **hp,
+        )
+        return self
+
+    def _forward_value_estimator_keys(self, **kwargs) -> None:
+        if self._value_estimator is not None:
+            keys = self.tensor_keys
+            self._value_estimator.set_keys(
+                advantage=keys.advantage,
+                value_target=keys.value_target,
+                value=keys.value,
+                reward=keys.reward,
+                done=keys.done,
+                terminated=keys.terminated,
+            )
+
+    def _ensure_advantage(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if tensordict.get(self.tensor_keys.advantage, None) is None:
+            if self.critic_network is None:
+                raise KeyError(
+                    f"{type(self).__name__}: the batch has no {self.tensor_keys.advantage!r} "
+                    "and no critic_network was given to estimate it"
+                )
+            tensordict = tensordict.copy()
+            with torch.no_grad():
+                self.value_estimator(tensordict)
+        return tensordict
+
+
+class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
+    """−Ê[π_θ/q · Â]: the importance-weighted policy-gradient surrogate (eq. 43).
+
+    Args:
+        actor_network: a TorchRL ``ProbabilisticActor``.
+        critic_network: a value network writing ``state_value``; needed only when the
+            batch carries no ``advantage`` (then GAE with γ = 0.99, λ = 0.95 by default;
+            change with :meth:`make_value_estimator`).
+        normalize_advantage: standardise Â over the batch before use.
+        reduction: ``"mean"``, ``"sum"`` or ``"none"``.
+        action_spec: checked against the actor's distribution (default: the actor's spec).
+
+    Outputs: ``loss_surrogate`` (−surrogate), ``surrogate`` (detached), ``ratio_mean``,
+    ``approx_kl`` (k3 estimate of KL(q‖π_θ)), ``advantage_mean``.
+    """
+
+    OUTPUTS = ("loss_surrogate", "surrogate", "ratio_mean", "approx_kl", "advantage_mean")
+    _AcceptedKeys = _ValueKeys
+    default_keys = _ValueKeys
+    tensor_keys: _ValueKeys
+
+    def __init__(
+        self,
+        actor_network: TensorDictModule,
+        critic_network: TensorDictModule | None = None,
+        *,
+        normalize_advantage: bool = False,
+        reduction: str = "mean",
+        action_spec: TensorSpec | None = None,
+    ) -> None:
+        super().__init__()
+        self.reduction = check_reduction(reduction)
+        self.normalize_advantage = bool(normalize_advantage)
+        self._init_actor(actor_network, action_spec)
+        self.critic_network = critic_network
+
+    @property
+    def in_keys(self) -> list[NestedKey]:
+        keys = self.tensor_keys
+        return [*self.actor_network.in_keys, keys.action, keys.sample_log_prob]
+
+    @property
+    def out_keys(self) -> list[str]:
+        return list(self.OUTPUTS)
+
+    def per_example(self, tensordict: TensorDictBase):
+        """(π_θ/q · Â per example with gradient, extras, Â) — for line searches."""
+        tensordict = self._ensure_advantage(tensordict)
+        keys = self.tensor_keys
+        advantage = tensordict.get(keys.advantage)
+        action = self._require(tensordict, keys.action, "the action taken")
+        old_log_prob = self._require(
+            tensordict, keys.sample_log_prob, "log-probability stored by the collector"
+        )
+        log_prob = self.per_state(self.current_dist(tensordict).log_prob(action), tensordict)
+        old_log_prob = self.per_state(old_log_prob, tensordict)
+        if advantage.shape != log_prob.shape:
+            advantage = advantage.reshape(log_prob.shape)
+        if self.normalize_advantage and advantage.numel() > 1:
+            advantage = (advantage - advantage.mean()) / advantage.std().clamp_min(1e-8)
+        value, extras = importance_weighted_surrogate(log_prob, old_log_prob, advantage)
+        return value, extras, advantage
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        value, extras, advantage = self.per_example(tensordict)
+        values = {
+            "loss_surrogate": reduce(-value, self.reduction),
+            "surrogate": value.detach().mean(),
+            "ratio_mean": extras.ratio.mean(),
+            "approx_kl": extras.approx_kl.mean(),
+            "advantage_mean": advantage.detach().mean(),
+        }
+        return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])
+
+
+class CriticLoss(_ValueEstimatorMixin, LossModule):
+    """coeff · distance(V(s), target): the critic's regression loss.
+
+    The target is ``value_target`` from the batch, or computed by the value estimator
+    (GAE by default) when absent.
+
+    Args:
+        critic_network: a TorchRL value network writing ``state_value``.
+        coeff: weight of the loss (> 0).
+        loss_function: ``"l2"``, ``"l1"`` or ``"smooth_l1"``.
+        reduction: ``"mean"``, ``"sum"`` or ``"none"``.
+
+    Outputs: ``loss_critic``, ``explained_variance`` (detached).
+    """
+
+    OUTPUTS = ("loss_critic", "explained_variance")
+    _AcceptedKeys = _ValueKeys
+    default_keys = _ValueKeys
+    tensor_keys: _ValueKeys
+
+    def __init__(
+        self,
+        critic_network: TensorDictModule,
+        *,
+        coeff: float = 1.0,
+        loss_function: str = "l2",
+        reduction: str = "mean",
+    ) -> None:
+        super().__init__()
+        if loss_function not in ("l2", "l1", "smooth_l1"):
+            raise ValueError(f"loss_function must be l2, l1 or smooth_l1, got {loss_function!r}")
+        check_positive("coeff", coeff)
+        self.reduction = check_reduction(reduction)
+        self.loss_function = loss_function
+        self.critic_network = critic_network
+        self.register_coeff_buffer("coeff", float(coeff))
+
+    @property
+    def in_keys(self) -> list[NestedKey]:
+        return list(self.critic_network.in_keys)
+
+    @property
+    def out_keys(self) -> list[str]:
+        return list(self.OUTPUTS)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if tensordict.get(self.tensor_keys.value_target, None) is None:
+            tensordict = self._ensure_advantage(tensordict)
+        target = tensordict.get(self.tensor_keys.value_target).detach()
+        prediction = self.critic_network(
+            tensordict.select(*self.critic_network.in_keys, strict=False).copy()
+        ).get(self.tensor_keys.value)
+        loss = self.coeff * distance_loss(prediction, target, self.loss_function)
+        with torch.no_grad():
+            explained = 1 - (target - prediction).var() / target.var().clamp_min(1e-12)
+        values = {"loss_critic": reduce(loss, self.reduction), "explained_variance": explained}
+        return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])
