@@ -126,3 +126,48 @@ def test_surrogate_and_its_gradient_match_exact(setting):
     exact_grad = ev.mu * ev.advantage
     assert ((mean - exact_grad).abs() <= 4 * se + 1e-6).all()
     assert exact_grad.abs().max() > 10 * se.max()  # the test has power
+
+
+def test_reps_dual_with_fixed_temperature_approaches_the_exact_reps_step(setting):
+    """Minimising ĝ over a tabular V at fixed η_P gives the exact D_S step with step 1/η_P:
+    the weighted counts of the batch converge to π_{k+1} as N grows."""
+    from torchrl_mirror.exact import mirror_descent_step
+    from torchrl_mirror.objectives import REPSDualLoss, linear_value_network
+
+    mdp, old, _ = setting
+    pi_old = policy_of(old, 6)
+    step_size = 2.0
+    exact = mirror_descent_step(mdp, pi_old, step_size, "shannon")
+    tv = []
+    for seed, n in enumerate((2_000, 200_000)):
+        batch = stationary_batch(mdp, old, n, seed)
+        batch = batch.apply(lambda t: t.double() if t.is_floating_point() else t)
+        value = linear_value_network(_Identity(6)).double()
+        loss = REPSDualLoss(value, initial_temperature=1 / step_size, learn_temperature=False)
+        loss = loss.double()
+        optim = torch.optim.LBFGS(value.parameters(), lr=1, max_iter=200, tolerance_grad=1e-12,
+                                  tolerance_change=1e-15, line_search_fn="strong_wolfe")
+
+        def closure(loss=loss, batch=batch, optim=optim):
+            optim.zero_grad()
+            out = loss(batch)["loss_reps_dual"]
+            out.backward()
+            return out
+
+        optim.step(closure)
+        w = loss.weights(batch)
+        counts = torch.zeros(6, 3, dtype=torch.float64)
+        counts.index_put_((batch["state"], batch["action"]), w, accumulate=True)
+        pi_fit = counts / counts.sum(-1, keepdim=True)  # weighted ML for a tabular policy
+        tv.append(0.5 * (pi_fit - exact).abs().sum(-1).max().item())
+    print(f"TV to the exact REPS step at N = 2e3, 2e5: {tv}")
+    assert tv[1] < 0.02 and tv[1] < tv[0] / 3
+
+
+class _Identity(torch.nn.Module):
+    def __init__(self, n: int) -> None:
+        super().__init__()
+        self.out_features = n
+
+    def forward(self, x):
+        return x

@@ -8,7 +8,8 @@
 | R_S (eq. 28) on finite state spaces | :class:`ShannonEntropyLoss` |
 | the surrogate (eqs. 11, 43) and a critic | :class:`SurrogateLoss`, :class:`CriticLoss` |
 
-The math lives in :mod:`torchrl_mirror.objectives.functional`.
+The math lives in :mod:`torchrl_mirror.objectives.functional`; feature maps for linear
+value functions in :mod:`torchrl_mirror.objectives.features`.
 """
 
 from torchrl_mirror.objectives.conditional_divergence import (
@@ -16,6 +17,11 @@ from torchrl_mirror.objectives.conditional_divergence import (
     ConditionalDivergenceLoss,
 )
 from torchrl_mirror.objectives.conditional_entropy import ConditionalEntropyLoss
+from torchrl_mirror.objectives.features import (
+    PolynomialFeatures,
+    RandomFourierFeatures,
+    linear_value_network,
+)
 from torchrl_mirror.objectives.reps_dual import REPSDualLoss
 from torchrl_mirror.objectives.shannon_entropy import ShannonEntropyLoss
 from torchrl_mirror.objectives.surrogate import CriticLoss, SurrogateLoss
@@ -28,4 +34,7 @@ __all__ = [
     "ShannonEntropyLoss",
     "SurrogateLoss",
     "CriticLoss",
+    "PolynomialFeatures",
+    "RandomFourierFeatures",
+    "linear_value_network",
 ]

@@ -133,7 +133,7 @@ class REPSDualLoss(LossModule):
         next_value = self._value(nxt)
         terminated = nxt.get(self.tensor_keys.terminated, None)
         if terminated is not None:
-            next_value = next_value * (~terminated.reshape(-1)).to(next_value.dtype)
+            next_value = next_value * (~terminated.reshape(-1).bool()).to(next_value.dtype)
         delta = reward.to(next_value.dtype) + self.discount * next_value - self._value(tensordict)
         if not torch.isfinite(delta).all():
             raise ValueError("REPSDualLoss: non-finite Bellman errors (check rewards and V)")
@@ -141,7 +141,10 @@ class REPSDualLoss(LossModule):
 
     def dual(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, RepsDualExtras]:
         """(ĝ, extras) on the batch."""
-        return reps_dual(self.bellman_error(tensordict), self.temperature, self.epsilon)
+        return self._dual(self.bellman_error(tensordict))
+
+    def _dual(self, delta: torch.Tensor) -> tuple[torch.Tensor, RepsDualExtras]:
+        return reps_dual(delta, self.temperature.to(delta.dtype), self.epsilon.to(delta.dtype))
 
     @torch.no_grad()
     def weights(self, tensordict: TensorDictBase) -> torch.Tensor:
@@ -149,13 +152,13 @@ class REPSDualLoss(LossModule):
         return self.dual(tensordict)[1].weights
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        value, extras = self.dual(tensordict)
-        delta_mean = extras.weights.new_tensor(0.0)
+        delta = self.bellman_error(tensordict)
+        value, extras = self._dual(delta)
         values = {
             "loss_reps_dual": value,
             "temperature": self.temperature.detach(),
             "kl": extras.kl,
             "ess": extras.ess,
-            "bellman_error_mean": delta_mean,
+            "bellman_error_mean": delta.detach().mean(),
         }
         return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])
