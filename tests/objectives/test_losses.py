@@ -254,15 +254,18 @@ def test_each_loss_trains_inside_torchrl_trainer(name):
         frame_skip=1,
         optim_steps_per_batch=2,
         loss_module=loss,
-        optimizer=torch.optim.Adam(loss.parameters(), lr=0.05),
+        optimizer=torch.optim.SGD(loss.parameters(), lr=0.5),
         progress_bar=False,
     )
     trainer.train()
-    after = list(loss.parameters())
-    changed = any(not torch.equal(a, b) for a, b in zip(before, after, strict=True))
+    change = max((a - b).abs().max().item() for a, b in zip(before, loss.parameters(),
+                                                              strict=True))
     # D_C between the policy and the behaviour that just collected the batch is at its
     # minimum (0, zero gradient): alone it must leave the policy where it is.
-    assert changed is (name != "divergence")
+    if name == "divergence":
+        assert change < 1e-5
+    else:
+        assert change > 1e-4
 
 
 def test_divergence_penalty_sums_with_clip_ppo_without_key_clashes():

@@ -63,6 +63,12 @@ def entropy(dist: D.Distribution, samples: int = 1) -> torch.Tensor:
     return -dist.log_prob(x).mean(0)
 
 
+def _nonnegative(kl: torch.Tensor) -> torch.Tensor:
+    """Clamp round-off below 0 in the value only: the gradient (and the Hessian at
+    p = q, the Fisher matrix TRPO needs) stays that of the exact expression."""
+    return kl + (kl.clamp_min(0.0) - kl).detach()
+
+
 def kl_divergence(p: D.Distribution, q: D.Distribution, samples: int = 1) -> torch.Tensor:
     r"""KL(p‖q) per state, shape ``p.batch_shape``, never negative.
 
@@ -75,9 +81,9 @@ def kl_divergence(p: D.Distribution, q: D.Distribution, samples: int = 1) -> tor
         logp, logq = _log_probs(p), _log_probs(q)
         prob = logp.exp()
         terms = torch.where(prob > 0, prob * (logp - logq), torch.zeros_like(prob))
-        return terms.sum(-1).clamp_min(0.0)
+        return _nonnegative(terms.sum(-1))
     try:
-        return D.kl_divergence(p, q).clamp_min(0.0)
+        return _nonnegative(D.kl_divergence(p, q))
     except NotImplementedError:
         pass
     if samples < 1:

@@ -38,7 +38,11 @@ from torchrl_mirror.objectives.common import (
     check_reduction,
     reduce,
 )
-from torchrl_mirror.objectives.functional import importance_weighted_surrogate
+from torchrl_mirror.objectives.functional import (
+    SurrogateExtras,
+    importance_weighted_surrogate,
+    is_discrete,
+)
 
 __all__ = ["SurrogateLoss", "CriticLoss"]
 
@@ -52,6 +56,9 @@ class _ValueKeys:
 
     Attributes:
         advantage: Â; computed by the value estimator when absent. Default ``"advantage"``.
+        advantage_per_action: Â(s, ·) for every action, shape [..., |A|] (discrete
+            actions). When present, the surrogate is the all-actions (vine) estimator
+            Σ_a π_θ(a|s) Â(s, a), which needs no importance weight.
         value_target: the critic's regression target. Default ``"value_target"``.
         value: the critic's output. Default ``"state_value"``.
         action: the action taken. Default ``"action"``.
@@ -60,6 +67,7 @@ class _ValueKeys:
     """
 
     advantage: NestedKey = "advantage"
+    advantage_per_action: NestedKey = "advantage_per_action"
     value_target: NestedKey = "value_target"
     value: NestedKey = "state_value"
     action: NestedKey = "action"
@@ -173,8 +181,11 @@ class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
 
     def per_example(self, tensordict: TensorDictBase):
         """(π_θ/q · Â per example with gradient, extras, Â) — for line searches."""
-        tensordict = self._ensure_advantage(tensordict)
         keys = self.tensor_keys
+        per_action = tensordict.get(keys.advantage_per_action, None)
+        if per_action is not None:
+            return self._all_actions(tensordict, per_action)
+        tensordict = self._ensure_advantage(tensordict)
         advantage = tensordict.get(keys.advantage)
         action = self._require(tensordict, keys.action, "the action taken")
         old_log_prob = self._require(
@@ -188,6 +199,28 @@ class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
             advantage = (advantage - advantage.mean()) / advantage.std().clamp_min(1e-8)
         value, extras = importance_weighted_surrogate(log_prob, old_log_prob, advantage)
         return value, extras, advantage
+
+    def _all_actions(self, tensordict: TensorDictBase, per_action: torch.Tensor):
+        dist = self.current_dist(tensordict)
+        if not is_discrete(dist):
+            raise ValueError(
+                f"SurrogateLoss: {self.tensor_keys.advantage_per_action!r} needs a discrete "
+                f"actor, got {type(dist).__name__}"
+            )
+        probs = dist.probs
+        if per_action.shape != probs.shape:
+            raise ValueError(
+                f"SurrogateLoss: {self.tensor_keys.advantage_per_action!r} has shape "
+                f"{tuple(per_action.shape)}, the policy's probabilities {tuple(probs.shape)}"
+            )
+        per_action = per_action.detach().to(probs.dtype)
+        behaviour = self.behaviour_dist(tensordict).probs
+        value = (probs * per_action).sum(-1)
+        with torch.no_grad():
+            ratio = torch.ones_like(value)  # no importance weights in this estimator
+            log_r = torch.log(probs.clamp_min(1e-30)) - torch.log(behaviour.clamp_min(1e-30))
+            approx_kl = (behaviour * -log_r).sum(-1)  # KL(q‖π_θ)
+        return value, SurrogateExtras(ratio, approx_kl), (behaviour * per_action).sum(-1)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         value, extras, advantage = self.per_example(tensordict)

@@ -1,0 +1,264 @@
+"""MirrorDescent and DualAveraging: linear algebra, trust-region guarantees, convergence to
+the exact steps of torchrl_mirror.exact, and exact state_dict round trips."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from helpers import policy_of, random_logits, stationary_batch, tabular_actor
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torch.func import functional_call
+from torch.nn.utils import parameters_to_vector
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import ProbabilisticActor
+
+from torchrl_mirror.exact import (
+    FiniteMDP,
+    StepSizeSchedule,
+    dual_averaging_step,
+    linearized_step,
+    mirror_descent_step,
+)
+from torchrl_mirror.objectives import (
+    ConditionalDivergenceLoss,
+    ConditionalEntropyLoss,
+    REPSDualLoss,
+    SurrogateLoss,
+    linear_value_network,
+)
+from torchrl_mirror.optim import (
+    DualAveraging,
+    MirrorDescent,
+    conjugate_gradient,
+    kl_hessian_vector_product,
+)
+
+
+def tv(p: torch.Tensor, q: torch.Tensor) -> float:
+    return 0.5 * (p - q).abs().sum(-1).max().item()
+
+
+def small_actor(dtype=torch.float32, seed=0):
+    torch.manual_seed(seed)
+    net = torch.nn.Sequential(torch.nn.Linear(4, 6), torch.nn.Tanh(), torch.nn.Linear(6, 3))
+    return ProbabilisticActor(
+        TensorDictModule(net.to(dtype), ["observation"], ["logits"]),
+        in_keys=["logits"], distribution_class=torch.distributions.Categorical,
+        return_log_prob=True,
+    )
+
+
+def random_batch(actor, n=512, seed=0, dtype=torch.float32):
+    g = torch.Generator().manual_seed(seed)
+    batch = TensorDict({"observation": torch.randn(n, 4, generator=g, dtype=dtype)}, [n])
+    torch.manual_seed(seed)
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        batch = actor(batch)
+    batch["advantage"] = torch.randn(n, 1, generator=g, dtype=dtype)
+    return batch
+
+
+# ----------------------------------------------------------------- linear algebra
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_conjugate_gradient_solves_spd_systems(seed):
+    g = torch.Generator().manual_seed(seed)
+    n = 20 + 5 * seed
+    Q, _ = torch.linalg.qr(torch.randn(n, n, generator=g, dtype=torch.float64))
+    A = Q @ torch.diag(torch.logspace(0, 2, n, dtype=torch.float64)) @ Q.T
+    b = torch.randn(n, generator=g, dtype=torch.float64)
+    x, info = conjugate_gradient(lambda v: A @ v, b, iterations=4 * n, residual_tol=1e-26)
+    assert (A @ x - b).abs().max() < 1e-10
+    assert info.residual < 1e-10
+
+
+def test_fisher_vector_product_equals_explicit_hessian_of_mean_kl():
+    actor = small_actor(torch.float64)
+    batch = random_batch(actor, n=64, dtype=torch.float64)
+    loss = ConditionalDivergenceLoss(actor, direction="forward")
+    params = [p for p in loss.actor_network_params.values(True, True)]
+    names = [n for n, _ in actor.named_parameters()]
+    theta = parameters_to_vector(params).detach()
+    Fv = kl_hessian_vector_product(loss.divergence(batch).mean(), params, damping=0.0)
+
+    def mean_kl(flat):
+        chunks, start = {}, 0
+        for name, p in zip(names, params, strict=True):
+            chunks[name] = flat[start : start + p.numel()].view_as(p)
+            start += p.numel()
+        logits = functional_call(actor, chunks, (batch.select("observation").copy(),))["logits"]
+        old = torch.log_softmax(batch["logits"], -1)
+        new = torch.log_softmax(logits, -1)
+        return (old.exp() * (old - new)).sum(-1).mean()
+
+    H = torch.autograd.functional.hessian(mean_kl, theta)
+    v = torch.randn(theta.numel(), dtype=torch.float64, generator=torch.Generator().manual_seed(1))
+    assert (Fv(v) - H @ v).abs().max() < 1e-6
+    assert (H @ v).abs().max() > 1e-3
+
+
+# ----------------------------------------------------------------- trust region
+
+
+@pytest.mark.parametrize("direction", ["forward", "reverse"])
+def test_accepted_trust_region_steps_respect_the_bound_and_improve(direction):
+    actor = small_actor()
+    md = MirrorDescent(
+        SurrogateLoss(actor), ConditionalDivergenceLoss(actor, direction=direction),
+        mode="trust_region", max_kl=0.01,
+    )
+    accepted = 0
+    for seed in range(8):
+        info = md.step(random_batch(actor, seed=seed))
+        if info["accepted"]:
+            accepted += 1
+            assert info["kl"] <= 0.01 * (1 + 1e-6)
+            assert info["actual_improvement"] > 0
+            assert info["surrogate_after"] > info["surrogate_before"]
+    assert accepted >= 6
+    assert md.iteration == 8
+
+
+def test_nan_surrogate_leaves_parameters_bit_for_bit_unchanged():
+    actor = small_actor()
+    md = MirrorDescent(SurrogateLoss(actor), ConditionalDivergenceLoss(actor), max_kl=0.01)
+    before = [p.detach().clone() for p in actor.parameters()]
+    batch = random_batch(actor)
+    batch["advantage"][0] = float("nan")
+    info = md.step(batch)
+    assert not info["accepted"] and info["status"] == 2  # non_finite_direction
+    assert all(torch.equal(a, b) for a, b in zip(before, actor.parameters(), strict=True))
+
+
+def test_unsatisfiable_trust_region_restores_parameters_exactly():
+    actor = small_actor()
+    md = MirrorDescent(SurrogateLoss(actor), ConditionalDivergenceLoss(actor), max_kl=1e-30)
+    before = [p.detach().clone() for p in actor.parameters()]
+    info = md.step(random_batch(actor))
+    assert not info["accepted"] and info["status"] == 1  # line_search_failed
+    assert info["backtracks"] == md.config.max_backtracks
+    assert all(torch.equal(a, b) for a, b in zip(before, actor.parameters(), strict=True))
+
+
+def test_bad_settings_are_rejected():
+    actor = small_actor()
+    s, d = SurrogateLoss(actor), ConditionalDivergenceLoss(actor)
+    with pytest.raises(ValueError, match="max_kl must be a positive"):
+        MirrorDescent(s, d, max_kl=0.0)
+    with pytest.raises(TypeError, match="max_kll"):
+        MirrorDescent(s, d, max_kll=0.01)
+    with pytest.raises(ValueError, match="backtrack_ratio"):
+        MirrorDescent(s, d, backtrack_ratio=1.5)
+    with pytest.raises(ValueError, match="needs a ConditionalDivergenceLoss"):
+        MirrorDescent(s, mode="proximal")
+    with pytest.raises(ValueError, match="same actor"):
+        MirrorDescent(s, ConditionalDivergenceLoss(small_actor(seed=1)))
+    with pytest.raises(ValueError, match="mode must be one of"):
+        MirrorDescent(s, d, mode="adam")
+
+
+# ----------------------------------------------------------------- exact agreement
+
+
+def exact_advantage_batch(mdp, actor, n, seed, advantage_table):
+    batch = stationary_batch(mdp, actor, n, seed)
+    batch["advantage_per_action"] = advantage_table[batch["state"]].float()
+    return batch
+
+
+def test_proximal_mode_converges_to_the_exact_linearized_step():
+    mdp = FiniteMDP.garnet(6, 3, branching=2, seed=3)
+    actor = tabular_actor(random_logits(mdp, 0))
+    pi_old = policy_of(actor, 6)
+    step_size = 2.0
+    target = linearized_step(mdp, pi_old, step_size)
+    batch = exact_advantage_batch(mdp, actor, 4000, 0, mdp.evaluate(pi_old).advantage)
+    md = MirrorDescent(
+        SurrogateLoss(actor),
+        ConditionalDivergenceLoss(actor, direction="reverse", coeff=1 / step_size),
+        mode="proximal", lr=0.05, epochs=600,
+    )
+    start = tv(pi_old, target)
+    md.step(batch)
+    assert tv(policy_of(actor, 6), target) < 1e-3 < start
+
+
+def test_dual_averaging_fix_converges_to_the_exact_regularized_optimum():
+    mdp = FiniteMDP.garnet(6, 3, branching=2, seed=3)
+    actor = tabular_actor(random_logits(mdp, 0))
+    step_size = 2.0
+    target = dual_averaging_step(mdp, step_size, "conditional")
+    da = DualAveraging(
+        SurrogateLoss(actor), ConditionalEntropyLoss(actor), mode="fix",
+        schedule=StepSizeSchedule("constant", step_size), inner_steps=300,
+        optimizer=torch.optim.Adam(actor.parameters(), lr=0.05),
+    )
+    gaps = []
+    for k in range(12):
+        pi = policy_of(actor, 6)
+        # soft advantages: the bias of π under the regularized reward r − log π / η
+        soft = FiniteMDP(mdp.P, mdp.r - torch.log(pi) / step_size)
+        h = soft.evaluate(pi).bias
+        batch = exact_advantage_batch(mdp, actor, 4000, k, mdp.r + mdp.next_value(h))
+        da.step(batch)
+        gaps.append(tv(policy_of(actor, 6), target))
+    assert gaps[-1] < 1e-3 < gaps[0]
+
+
+def test_closed_form_mode_approaches_the_exact_reps_step():
+    mdp = FiniteMDP.garnet(6, 3, branching=2, seed=3)
+    actor = tabular_actor(random_logits(mdp, 0))
+    pi_old = policy_of(actor, 6)
+    step_size = 2.0
+    target = mirror_descent_step(mdp, pi_old, step_size, "shannon")
+
+    class OneHot(torch.nn.Module):
+        out_features = 6
+
+        def forward(self, x):
+            return x
+
+    dual = REPSDualLoss(
+        linear_value_network(OneHot()), initial_temperature=1 / step_size,
+        learn_temperature=False,
+    )
+    md = MirrorDescent(SurrogateLoss(actor), mode="closed_form", dual=dual, fit_steps=800,
+                       fit_lr=0.05)
+    info = md.step(stationary_batch(mdp, actor, 200_000, 0))
+    assert tv(policy_of(actor, 6), target) < 0.02 < tv(pi_old, target)
+    assert 0 < info["ess"] <= 1 and info["kl"] > 0
+
+
+# ----------------------------------------------------------------- state
+
+
+@pytest.mark.parametrize("mode", ["trust_region", "proximal"])
+def test_state_dict_round_trip_reproduces_the_next_step(mode):
+    def build():
+        actor = small_actor()
+        md = MirrorDescent(SurrogateLoss(actor), ConditionalDivergenceLoss(actor), mode=mode,
+                           **({"epochs": 3, "minibatch_size": 128, "lr": 1e-2}
+                              if mode == "proximal" else {}))
+        return actor, md
+
+    actor, md = build()
+    md.step(random_batch(actor, seed=0))
+    saved_md = md.state_dict()
+    saved_actor = {k: v.clone() for k, v in actor.state_dict().items()}
+    info_a = md.step(random_batch(actor, seed=1))
+    params_a = [p.detach().clone() for p in actor.parameters()]
+
+    actor2, md2 = build()
+    actor2.load_state_dict(saved_actor)
+    md2.load_state_dict(saved_md)
+    info_b = md2.step(random_batch(actor2, seed=1))
+    assert all(torch.equal(a, b) for a, b in zip(params_a, actor2.parameters(), strict=True))
+    assert all(
+        torch.equal(info_a[k], info_b[k]) or (math.isnan(info_a[k]) and math.isnan(info_b[k]))
+        for k in info_a
+    )
+    assert md2.iteration == 2
