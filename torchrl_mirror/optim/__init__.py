@@ -4,6 +4,7 @@
 |---|---|
 | mirror descent, eq. 24: TRPO (eq. 42), MDPO, REPS (eq. 32) | :class:`MirrorDescent` (``mode=``) |
 | dual averaging, eqs. 25–27: A3C (eq. 20) and Neu et al.'s fix (eq. 38) | :class:`DualAveraging` |
+| TorchRL ``Trainer`` integration | :class:`MirrorDescentStepper`, :class:`DualAveragingStepper` |
 | TRPO's linear algebra | :func:`conjugate_gradient`, :func:`kl_hessian_vector_product` |
 """
 
@@ -17,6 +18,7 @@ from torchrl_mirror.optim.mirror_descent import (
     Proximal,
     TrustRegion,
 )
+from torchrl_mirror.optim.steppers import DualAveragingStepper, MirrorDescentStepper
 
 __all__ = [
     "MirrorDescent",
@@ -25,6 +27,8 @@ __all__ = [
     "ClosedForm",
     "MODES",
     "DualAveraging",
+    "MirrorDescentStepper",
+    "DualAveragingStepper",
     "conjugate_gradient",
     "CGInfo",
     "kl_hessian_vector_product",
