@@ -203,7 +203,7 @@ def test_dual_averaging_fix_converges_to_the_exact_regularized_optimum():
         # soft advantages: the bias of π under the regularized reward r − log π / η
         soft = FiniteMDP(mdp.P, mdp.r - torch.log(pi) / step_size)
         h = soft.evaluate(pi).bias
-        batch = exact_advantage_batch(mdp, actor, 4000, k, mdp.r + mdp.next_value(h))
+        batch = exact_advantage_batch(mdp, actor, 1000, k, mdp.r + mdp.next_value(h))
         da.step(batch)
         gaps.append(tv(policy_of(actor, 6), target))
     assert gaps[-1] < 1e-3 < gaps[0]
@@ -259,6 +259,24 @@ def test_state_dict_round_trip_reproduces_the_next_step(mode):
     assert all(torch.equal(a, b) for a, b in zip(params_a, actor2.parameters(), strict=True))
     assert all(
         torch.equal(info_a[k], info_b[k]) or (math.isnan(info_a[k]) and math.isnan(info_b[k]))
-        for k in info_a
+        for k in info_a.keys()  # noqa: SIM118 (a TensorDict does not iterate keys)
     )
     assert md2.iteration == 2
+
+
+def test_dual_averaging_with_plain_advantages_settles_on_a_biased_point():
+    """Neu et al.'s caveat: without the entropy in the value (plain A^π), the same
+    iteration does not reach the regularized optimum."""
+    mdp = FiniteMDP.garnet(6, 3, branching=2, seed=3)
+    actor = tabular_actor(random_logits(mdp, 0))
+    step_size = 2.0
+    target = dual_averaging_step(mdp, step_size, "conditional")
+    da = DualAveraging(
+        SurrogateLoss(actor), ConditionalEntropyLoss(actor), mode="fix",
+        schedule=StepSizeSchedule("constant", step_size), inner_steps=300,
+        optimizer=torch.optim.Adam(actor.parameters(), lr=0.05),
+    )
+    for k in range(12):
+        pi = policy_of(actor, 6)
+        da.step(exact_advantage_batch(mdp, actor, 1000, k, mdp.evaluate(pi).advantage))
+    assert tv(policy_of(actor, 6), target) > 5e-3
