@@ -129,8 +129,10 @@ def test_surrogate_and_its_gradient_match_exact(setting):
 
 
 def test_reps_dual_with_fixed_temperature_approaches_the_exact_reps_step(setting):
-    """Minimising ĝ over a tabular V at fixed η_P gives the exact D_S step with step 1/η_P:
-    the weighted counts of the batch converge to π_{k+1} as N grows."""
+    """Minimising ĝ over a tabular V at fixed η_P approaches the exact D_S step with step
+    1/η_P as N grows, up to the Jensen bias of one sampled next state inside exp(δ̂/η_P)
+    (see REPSDualLoss): within 0.02 in total variation at a large batch, and closer than
+    at a small one."""
     from torchrl_mirror.exact import mirror_descent_step
     from torchrl_mirror.objectives import REPSDualLoss, linear_value_network
 

@@ -1,5 +1,6 @@
 """TorchRL environments built by torchrl_mirror."""
 
 from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
+from torchrl_mirror.envs.gym import check_env_id, is_atari, make_env
 
-__all__ = ["FiniteMDPEnv"]
+__all__ = ["FiniteMDPEnv", "make_env", "is_atari", "check_env_id"]

@@ -9,7 +9,8 @@ rebuilt from the distribution parameters stored in the batch:
   also MDPO's penalty.
 
 States are drawn from the behaviour ν_old, as in TRPO; the exact D_C weights by the new ν
-(``torchrl_mirror.exact.D_C``), which differs at second order.
+(``torchrl_mirror.exact.D_C``). Since ν − ν_old is first order in the policy change and
+the KL second order, the two differ at third order.
 
 Example:
     >>> import torch

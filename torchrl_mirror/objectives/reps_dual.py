@@ -7,6 +7,12 @@ Mirror descent with D_S on state-action distributions (seed eq. 32) is REPS. Fro
     ĝ(V, η_P) = η_P ε + η_P log (1/N) Σ_i exp(δ̂_i / η_P),
     δ̂_i = r_i + γ V(s'_i) − V(s_i)      (γ = 1: average reward, the unified view).
 
+With stochastic transitions δ̂ uses one sampled next state inside the exponential, so
+by Jensen's inequality the large-batch limit of ĝ is not the exact dual (which has
+Σ_y P(y|x,a) V(y) inside): sample REPS converges to a slightly different step than
+``torchrl_mirror.exact.mirror_descent_step(..., "shannon")``, the more so the larger the
+step 1/η_P. With deterministic transitions the two coincide.
+
 Minimising ĝ over V (a TorchRL value network, e.g. linear in features) and η_P > 0 gives
 the weights w_i ∝ exp(δ̂_i/η_P) of the next state-action distribution; the policy is then
 fitted by weighted maximum likelihood max Σ w_i log π(a_i|s_i) (:meth:`weights`).

@@ -19,7 +19,7 @@ Example:
     >>> batch = TensorDict({"observation": torch.eye(3)[[0, 1, 2, 0]],
     ...                     "state": torch.tensor([0, 1, 2, 0])}, [4])
     >>> out = ShannonEntropyLoss(actor, n_states=3)(batch)
-    >>> bool(out["shannon_regularizer"] <= out["conditional_regularizer"])
+    >>> bool(out["shannon_regularizer"] <= out["conditional_term"])
     True
 """
 
@@ -50,14 +50,14 @@ class ShannonEntropyLoss(PolicyLossModule):
         action_spec: checked against the actor's distribution (default: the actor's spec).
 
     Outputs: ``loss_shannon_entropy`` (coeff · R̂_S), ``shannon_regularizer`` (R̂_S),
-    ``conditional_regularizer`` (R̂_C), ``state_entropy`` (H(ν̂)), all but the first
+    ``conditional_term`` (R̂_C), ``state_entropy`` (H(ν̂)), all but the first
     detached.
     """
 
     OUTPUTS = (
         "loss_shannon_entropy",
         "shannon_regularizer",
-        "conditional_regularizer",
+        "conditional_term",
         "state_entropy",
     )
 
@@ -117,7 +117,7 @@ class ShannonEntropyLoss(PolicyLossModule):
         values = {
             "loss_shannon_entropy": self.coeff * shannon,
             "shannon_regularizer": shannon.detach(),
-            "conditional_regularizer": conditional.detach(),
+            "conditional_term": conditional.detach(),
             "state_entropy": -state_term,
         }
         return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])

@@ -121,11 +121,15 @@ class _ValueEstimatorMixin:
                 terminated=keys.terminated,
             )
 
-    def _ensure_advantage(self, tensordict: TensorDictBase) -> TensorDictBase:
-        if tensordict.get(self.tensor_keys.advantage, None) is None:
+    def _ensure_advantage(
+        self, tensordict: TensorDictBase, key: NestedKey | None = None
+    ) -> TensorDictBase:
+        """Run the value estimator when the batch lacks ``key`` (default: advantage)."""
+        key = self.tensor_keys.advantage if key is None else key
+        if tensordict.get(key, None) is None:
             if self.critic_network is None:
                 raise KeyError(
-                    f"{type(self).__name__}: the batch has no {self.tensor_keys.advantage!r} "
+                    f"{type(self).__name__}: the batch has no {key!r} "
                     "and no critic_network was given to estimate it"
                 )
             tensordict = tensordict.copy()
@@ -142,12 +146,14 @@ class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
         critic_network: a value network writing ``state_value``; needed only when the
             batch carries no ``advantage`` (then GAE with γ = 0.99, λ = 0.95 by default;
             change with :meth:`make_value_estimator`).
-        normalize_advantage: standardise Â over the batch before use.
+        normalize_advantage: standardise Â over the batch before use (sampled-action
+            estimator only; ``advantage_per_action`` is used as given).
         reduction: ``"mean"``, ``"sum"`` or ``"none"``.
         action_spec: checked against the actor's distribution (default: the actor's spec).
 
     Outputs: ``loss_surrogate`` (−surrogate), ``surrogate`` (detached), ``ratio_mean``,
-    ``approx_kl`` (k3 estimate of KL(q‖π_θ)), ``advantage_mean``.
+    ``approx_kl`` (k3 estimate of KL(q‖π_θ)), ``advantage_mean`` (of Â before any
+    normalisation).
     """
 
     OUTPUTS = ("loss_surrogate", "surrogate", "ratio_mean", "approx_kl", "advantage_mean")
@@ -168,7 +174,13 @@ class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
         self.reduction = check_reduction(reduction)
         self.normalize_advantage = bool(normalize_advantage)
         self._init_actor(actor_network, action_spec)
-        self.critic_network = critic_network
+        # Held outside the module tree: the surrogate only reads V (under no_grad), so its
+        # parameters() are the actor's alone and never collide with a CriticLoss's.
+        self._critic = (critic_network,)
+
+    @property
+    def critic_network(self) -> TensorDictModule | None:
+        return self._critic[0]
 
     @property
     def in_keys(self) -> list[NestedKey]:
@@ -195,10 +207,11 @@ class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
         old_log_prob = self.per_state(old_log_prob, tensordict)
         if advantage.shape != log_prob.shape:
             advantage = advantage.reshape(log_prob.shape)
+        raw = advantage
         if self.normalize_advantage and advantage.numel() > 1:
             advantage = (advantage - advantage.mean()) / advantage.std().clamp_min(1e-8)
         value, extras = importance_weighted_surrogate(log_prob, old_log_prob, advantage)
-        return value, extras, advantage
+        return value, extras, raw
 
     def _all_actions(self, tensordict: TensorDictBase, per_action: torch.Tensor):
         dist = self.current_dist(tensordict)
@@ -280,8 +293,7 @@ class CriticLoss(_ValueEstimatorMixin, LossModule):
         return list(self.OUTPUTS)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        if tensordict.get(self.tensor_keys.value_target, None) is None:
-            tensordict = self._ensure_advantage(tensordict)
+        tensordict = self._ensure_advantage(tensordict, self.tensor_keys.value_target)
         target = tensordict.get(self.tensor_keys.value_target).detach()
         prediction = self.critic_network(
             tensordict.select(*self.critic_network.in_keys, strict=False).copy()

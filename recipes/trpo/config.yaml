@@ -1,0 +1,51 @@
+# TRPO on CartPole-v1: recipes/trpo/train.py. Override any field with key=value, e.g.
+#   python recipes/trpo/train.py loss.kl_direction=reverse collector.total_frames=50000
+# and choose the run folder with hydra.run.dir=DIR (default outputs/trpo/<date_time>).
+
+seed: 0
+device: auto                 # auto (CUDA when present, else CPU) | cpu | cuda
+threads: 1                   # torch CPU threads
+
+env:
+  id: CartPole-v1            # any gymnasium id; ALE/... ids get the seed's pixel pipeline
+  num_envs: 8                # copies stepped together in one SyncVectorEnv
+
+collector:
+  frames_per_batch: 1024     # frames per TRPO iteration, all copies together
+  total_frames: 100000
+  backend: local             # local (one process); other backends: not available yet
+
+model:
+  policy: auto               # auto (from the action space) | categorical | gaussian
+  hidden: [64, 64]           # policy MLP
+  activation: tanh           # tanh | relu | elu
+  critic_hidden: [64, 64]
+
+loss:
+  gamma: 0.99                # discount of the GAE advantages
+  gae_lambda: 0.98
+  kl_direction: forward      # forward: KL(π_old‖π), original TRPO (eq. 42)
+                             # reverse: KL(π‖π_old), the unified view's D_C (eqs. 33-35)
+  normalize_advantage: true
+
+optim:
+  max_kl: 0.01               # δ, the trust region's bound on the mean KL
+  cg_iterations: 10          # conjugate-gradient iterations (Fisher-vector products)
+  cg_damping: 0.1            # F + λI
+  backtrack_ratio: 0.8
+  max_backtracks: 10
+  critic_lr: 0.001           # Adam on the value network
+  critic_epochs: 10          # passes over each batch
+  critic_minibatch: 128
+
+eval:
+  interval_frames: 5000      # deterministic evaluation every this many frames (and at 0)
+  episodes: 10               # episodes per evaluation, on envs seeded seed + 10000
+  max_steps: 500             # step cap per evaluation episode
+
+logger:
+  backend: csv               # csv | tensorboard | none
+
+checkpoint:
+  interval: 10               # iterations between checkpoints (0: only at the end)
+  resume: null               # a checkpoint file, or a run's checkpoints/ folder

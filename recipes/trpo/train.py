@@ -1,0 +1,230 @@
+"""TRPO: mirror descent with the conditional divergence D_C (seed §4, eqs. 42-43).
+
+Each iteration collects ``collector.frames_per_batch`` frames with the current policy,
+estimates advantages with TorchRL's GAE, takes one trust-region step (natural gradient by
+conjugate gradient, β = √(2δ / sᵀFs), backtracking line search that keeps the mean KL
+within δ), and fits the value network. ``loss.kl_direction`` chooses which KL is bounded:
+``forward`` KL(π_old‖π) as in the TRPO paper, ``reverse`` KL(π‖π_old) as in the unified
+view (the seed's experiment compares them).
+
+    python recipes/trpo/train.py                                  # CartPole-v1
+    python recipes/trpo/train.py --config-name config_pendulum    # Gaussian policy
+    python recipes/trpo/train.py --config-name config_atari       # the seed's Breakout setup
+    python recipes/trpo/train.py checkpoint.resume=outputs/trpo/<run>/checkpoints
+
+Writes config.yaml, summary.json, learning_curve.png, the logger's files and
+checkpoints/ to the run folder (hydra.run.dir=DIR to choose it).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import ale_py  # noqa: F401  (registers ALE/... envs, also in spawned workers)
+import torch
+import tqdm
+from omegaconf import DictConfig, OmegaConf
+from torchrl.collectors import Collector
+from torchrl.objectives.value import GAE
+from torchrl.record.loggers import get_logger
+
+from torchrl_mirror.envs import check_env_id, make_env
+from torchrl_mirror.models import ACTIVATIONS, make_actor, make_critic
+from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, SurrogateLoss
+from torchrl_mirror.optim import MirrorDescent
+from torchrl_mirror.training import (
+    ConfigError,
+    EvalCurve,
+    RunFolder,
+    check,
+    evaluate_policy,
+    load_checkpoint,
+    run_recipe,
+    save_checkpoint,
+)
+
+
+def check_config(cfg: DictConfig) -> None:
+    """Every setting that can be checked before any work, with a message naming it."""
+    check(cfg.device in ("auto", "cpu", "cuda"), "device",
+          f"auto, cpu or cuda, got {cfg.device!r}")
+    check(cfg.device != "cuda" or torch.cuda.is_available(), "device", "cuda is not available")
+    check(isinstance(cfg.threads, int) and cfg.threads >= 1, "threads", "must be an integer ≥ 1")
+    try:
+        check_env_id(cfg.env.id)
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
+    check(cfg.env.num_envs >= 1, "env.num_envs", f"must be ≥ 1, got {cfg.env.num_envs}")
+    fpb = cfg.collector.frames_per_batch
+    check(fpb >= cfg.env.num_envs and fpb % cfg.env.num_envs == 0, "collector.frames_per_batch",
+          f"must be a positive multiple of env.num_envs={cfg.env.num_envs}, got {fpb}")
+    check(cfg.collector.total_frames >= fpb, "collector.total_frames",
+          f"must be ≥ collector.frames_per_batch={fpb}, got {cfg.collector.total_frames}")
+    check(cfg.collector.backend == "local", "collector.backend",
+          f"only 'local' is available in this version, got {cfg.collector.backend!r}")
+    check(cfg.model.activation in ACTIVATIONS, "model.activation",
+          f"one of {sorted(ACTIVATIONS)}, got {cfg.model.activation!r}")
+    check(0 < cfg.loss.gamma <= 1, "loss.gamma", f"must be in (0, 1], got {cfg.loss.gamma}")
+    check(0 <= cfg.loss.gae_lambda <= 1, "loss.gae_lambda",
+          f"must be in [0, 1], got {cfg.loss.gae_lambda}")
+    check(cfg.loss.kl_direction in ("forward", "reverse"), "loss.kl_direction",
+          f"forward or reverse, got {cfg.loss.kl_direction!r}")
+    for key in ("max_kl", "cg_iterations", "max_backtracks", "critic_lr", "critic_epochs",
+                "critic_minibatch"):
+        check(cfg.optim[key] > 0, f"optim.{key}", f"must be > 0, got {cfg.optim[key]}")
+    check(cfg.optim.cg_damping >= 0, "optim.cg_damping", f"must be ≥ 0, got {cfg.optim.cg_damping}")
+    check(0 < cfg.optim.backtrack_ratio < 1, "optim.backtrack_ratio",
+          f"must be in (0, 1), got {cfg.optim.backtrack_ratio}")
+    check(cfg.eval.interval_frames > 0 and cfg.eval.episodes >= 1 and cfg.eval.max_steps >= 1,
+          "eval", "interval_frames, episodes and max_steps must be positive")
+    check(cfg.logger.backend in ("csv", "tensorboard", "none"), "logger.backend",
+          f"csv, tensorboard or none, got {cfg.logger.backend!r}")
+    check(cfg.checkpoint.interval >= 0, "checkpoint.interval", "must be ≥ 0")
+    if cfg.checkpoint.resume is not None:
+        check(Path(cfg.checkpoint.resume).exists(), "checkpoint.resume",
+              f"no such file or folder {cfg.checkpoint.resume!r}")
+
+
+def parameter_checksum(module: torch.nn.Module) -> float:
+    """Σ_i (i + 1) · Σ θ_i in float64: equal for identical parameters, recorded on resume."""
+    return sum((i + 1) * p.detach().double().sum().item()
+               for i, p in enumerate(module.parameters()))
+
+
+def train(cfg: DictConfig, run: RunFolder) -> dict:
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    device = torch.device("cuda" if cfg.device == "auto" and torch.cuda.is_available()
+                          else "cpu" if cfg.device == "auto" else cfg.device)
+
+    # 1. environments: training copies, and separate evaluation copies seeded seed + 10000
+    env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device)
+    eval_env = make_env(cfg.env.id, cfg.eval.episodes, seed=cfg.seed + 10_000, device=device)
+    obs_dim = env.observation_spec["observation"].shape[-1]
+
+    # 2. policy and value networks
+    try:
+        actor = make_actor(obs_dim, env.action_spec_unbatched, cfg.model.hidden,
+                           cfg.model.activation, policy=cfg.model.policy).to(device)
+    except ValueError as err:
+        raise ConfigError(f"model.policy: {err} (env.id={cfg.env.id})") from None
+    critic = make_critic(obs_dim, cfg.model.critic_hidden, cfg.model.activation).to(device)
+
+    # 3. losses: GAE advantages, the surrogate (eq. 43), D_C in the chosen direction, critic
+    gae = GAE(gamma=cfg.loss.gamma, lmbda=cfg.loss.gae_lambda, value_network=critic)
+    surrogate = SurrogateLoss(actor, normalize_advantage=cfg.loss.normalize_advantage)
+    divergence = ConditionalDivergenceLoss(actor, direction=cfg.loss.kl_direction)
+    critic_loss = CriticLoss(critic)
+
+    # 4. optimizers: mirror descent in trust-region mode for the policy, Adam for the critic
+    trpo = MirrorDescent(
+        surrogate, divergence, mode="trust_region", max_kl=cfg.optim.max_kl,
+        cg_iterations=cfg.optim.cg_iterations, cg_damping=cfg.optim.cg_damping,
+        backtrack_ratio=cfg.optim.backtrack_ratio, max_backtracks=cfg.optim.max_backtracks,
+    )
+    critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.optim.critic_lr)
+
+    # 5. resume: parameters, optimizer states, counters, evaluation curve, RNG
+    frames, iteration, curve, resumed_from = 0, 0, EvalCurve(), None
+    if cfg.checkpoint.resume is not None:
+        state = load_checkpoint(cfg.checkpoint.resume)
+        actor.load_state_dict(state["actor"])
+        critic.load_state_dict(state["critic"])
+        critic_optim.load_state_dict(state["critic_optimizer"])
+        trpo.load_state_dict(state["mirror_descent"])
+        frames, iteration = state["frames"], state["iteration"]
+        curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
+        torch.set_rng_state(state["rng"])
+        resumed_from = {"frames": frames, "iteration": iteration,
+                        "actor_checksum": parameter_checksum(actor)}
+        check(frames < cfg.collector.total_frames, "collector.total_frames",
+              f"the checkpoint is already at {frames} frames")
+
+    def checkpoint() -> None:
+        save_checkpoint(run.checkpoints / f"iteration_{iteration:06d}.pt", {
+            "frames": frames, "iteration": iteration, "eval_curve": curve.points,
+            "actor": actor.state_dict(), "critic": critic.state_dict(),
+            "critic_optimizer": critic_optim.state_dict(),
+            "mirror_descent": trpo.state_dict(), "rng": torch.get_rng_state(),
+            "config": OmegaConf.to_container(cfg),
+        })
+
+    # 6. collector, logger, progress bar
+    collector = Collector(
+        env, actor, frames_per_batch=cfg.collector.frames_per_batch,
+        total_frames=cfg.collector.total_frames - frames, device=device,
+        auto_register_policy_transforms=False, track_traj_ids=False,
+    )
+    logger = None
+    if cfg.logger.backend != "none":
+        logger = get_logger(cfg.logger.backend, logger_name=str(run.path), experiment_name="trpo")
+    progress = tqdm.tqdm(total=cfg.collector.total_frames, initial=frames, unit="frames")
+
+    def evaluate() -> None:
+        mean_return = evaluate_policy(actor, eval_env, cfg.eval.max_steps)
+        curve.add(frames, mean_return)
+        if logger is not None:
+            logger.log_scalar("eval/return", mean_return, step=frames)
+
+    start_frames = frames
+    if not curve.points:
+        evaluate()
+    train_seconds, start = 0.0, time.perf_counter()
+    next_eval = (frames // cfg.eval.interval_frames + 1) * cfg.eval.interval_frames
+
+    # 7. the loop: collect → GAE → trust-region step → critic fit → evaluate → checkpoint
+    for batch in collector:
+        frames += batch.numel()
+        iteration += 1
+        with torch.no_grad():
+            gae(batch)  # writes "advantage" and "value_target"
+        info = trpo.step(batch)
+        flat = batch.reshape(-1)
+        for _ in range(cfg.optim.critic_epochs):
+            for index in torch.randperm(flat.numel()).split(cfg.optim.critic_minibatch):
+                critic_optim.zero_grad()
+                critic_loss(flat[index])["loss_critic"].backward()
+                critic_optim.step()
+        done = batch["next", "done"].squeeze(-1)
+        if done.any():
+            train_return = batch["next", "episode_reward"][done].mean().item()
+            progress.set_postfix(train_return=f"{train_return:.1f}", kl=f"{info['kl']:.4f}")
+        progress.update(batch.numel())
+        if logger is not None:
+            for key in ("kl", "surrogate_after", "backtracks", "accepted", "cg_residual"):
+                logger.log_scalar(f"train/{key}", float(info[key]), step=frames)
+        if frames >= next_eval or frames >= cfg.collector.total_frames:
+            train_seconds += time.perf_counter() - start
+            evaluate()
+            next_eval += cfg.eval.interval_frames
+            start = time.perf_counter()
+        if cfg.checkpoint.interval and iteration % cfg.checkpoint.interval == 0:
+            checkpoint()
+    train_seconds += time.perf_counter() - start
+    progress.close()
+    collector.shutdown()
+    checkpoint()
+
+    # 8. summary.json and the learning curve
+    summary = {
+        "algorithm": f"trpo ({cfg.loss.kl_direction} KL)",
+        "env": cfg.env.id,
+        "frames": frames,
+        "wall_s": train_seconds,
+        "fps": (frames - start_frames) / max(train_seconds, 1e-9),
+        "final_eval_return": curve.final,
+        "best_eval_return": curve.best,
+        "eval_curve": curve.points,
+        "resumed_from": resumed_from,
+    }
+    run.write_json("summary.json", summary)
+    curve.plot(run.path / "learning_curve.png",
+               f"TRPO ({cfg.loss.kl_direction} KL) on {cfg.env.id}")
+    print(f"final eval return {curve.final:.1f} (best {curve.best:.1f}) after {frames} frames; "
+          f"run folder {run.path}")
+    return summary
+
+
+if __name__ == "__main__":
+    run_recipe(Path(__file__).parent, "config", check_config, train, recipe_name="trpo")

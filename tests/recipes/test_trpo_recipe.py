@@ -1,0 +1,91 @@
+"""recipes/trpo end to end: it learns, resumes exactly, and rejects bad settings cleanly."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "recipes" / "trpo" / "train.py"
+SMALL = ["env.num_envs=8", "collector.frames_per_batch=1024", "eval.episodes=5",
+         "eval.interval_frames=4096", "logger.backend=csv"]
+
+
+def run(run_dir: Path, *overrides: str, timeout: int = 300) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(SCRIPT), f"hydra.run.dir={run_dir}", *SMALL, *overrides],
+        capture_output=True, text=True, timeout=timeout, cwd=ROOT,
+    )
+
+
+def test_cartpole_return_rises_within_a_small_budget(tmp_path):
+    proc = run(tmp_path / "run", "collector.total_frames=12288")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert set(summary) >= {"algorithm", "env", "frames", "wall_s", "fps", "final_eval_return",
+                            "best_eval_return", "eval_curve"}
+    curve = summary["eval_curve"]
+    assert curve[0][0] == 0 and summary["frames"] == 12288
+    assert summary["best_eval_return"] > curve[0][1] + 100  # random play scores ~10-20
+    assert (tmp_path / "run" / "learning_curve.png").stat().st_size > 5000
+    assert (tmp_path / "run" / "trpo" / "scalars" / "eval" / "return.csv").exists()
+    assert sorted(p.name for p in (tmp_path / "run" / "checkpoints").iterdir())[-1] == (
+        "iteration_000012.pt"
+    )
+
+
+def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path):
+    first = run(tmp_path / "a", "collector.total_frames=4096", "loss.kl_direction=reverse")
+    assert first.returncode == 0, first.stderr[-2000:]
+    ckpt = tmp_path / "a" / "checkpoints" / "iteration_000004.pt"
+    second = run(tmp_path / "b", "collector.total_frames=6144", "loss.kl_direction=reverse",
+                 f"checkpoint.resume={tmp_path / 'a' / 'checkpoints'}")
+    assert second.returncode == 0, second.stderr[-2000:]
+    summary = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert summary["frames"] == 6144
+    first_curve = json.loads((tmp_path / "a" / "summary.json").read_text())["eval_curve"]
+    assert summary["eval_curve"][: len(first_curve)] == first_curve
+    assert len(summary["eval_curve"]) > len(first_curve)
+    # the resumed actor, right after loading, had exactly the checkpoint's parameters
+    a = torch.load(ckpt, weights_only=False)
+    expected = sum((i + 1) * v.double().sum().item() for i, v in enumerate(a["actor"].values()))
+    assert summary["resumed_from"] == {"frames": 4096, "iteration": 4,
+                                       "actor_checksum": expected}
+    b = torch.load(tmp_path / "b" / "checkpoints" / "iteration_000006.pt", weights_only=False)
+    assert b["frames"] == 6144 and b["iteration"] == 6
+    assert b["mirror_descent"]["iteration"] == 6
+    assert any(not torch.equal(a["actor"][k], b["actor"][k]) for k in a["actor"])  # it trained
+
+
+@pytest.mark.parametrize(
+    "override,message",
+    [
+        ("foo=1", "Could not override 'foo'"),
+        ("optim.max_kl=0", "optim.max_kl: must be > 0"),
+        ("env.id=CartPol-v1", "env.id: unknown gymnasium environment 'CartPol-v1'"),
+        ("model.policy=gaussian", "model.policy: a gaussian policy cannot serve the discrete"),
+        ("loss.kl_direction=sideways", "loss.kl_direction: forward or reverse"),
+        ("collector.frames_per_batch=1001", "collector.frames_per_batch: must be a positive"),
+        ("checkpoint.resume=/nonexistent/ckpt.pt", "checkpoint.resume: no such file"),
+    ],
+)
+def test_bad_settings_stop_with_one_line_and_no_run_folder(tmp_path, override, message):
+    proc = run(tmp_path / "run", "collector.total_frames=2048", override, timeout=120)
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert lines and lines[-1].startswith("error: ") and message in lines[-1], proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_corrupt_checkpoint_is_refused(tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    proc = run(tmp_path / "run", "collector.total_frames=2048", f"checkpoint.resume={bad}")
+    assert proc.returncode == 2 and "is not a readable checkpoint" in proc.stderr
+    assert not (tmp_path / "run").exists()

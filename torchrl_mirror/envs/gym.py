@@ -1,0 +1,107 @@
+r"""Gymnasium environments for the recipes: fast batched classic control and the seed's
+Atari pipeline (64×64 grayscale, flattened), all as TorchRL envs.
+
+Batching uses ``GymWrapper`` over a gymnasium ``SyncVectorEnv`` with autoreset
+DISABLED: TorchRL resets finished copies itself, so the transition into a terminal state
+keeps its real next observation. (``GymEnv(id, num_envs=N)`` builds an AsyncVectorEnv
+with NEXT_STEP autoreset, whose done transitions carry a zero next observation and one
+fake zero-reward step per episode; ``tests/recipes/test_envs.py`` checks we avoid it.)
+
+Atari uses TorchRL's transforms, as the seed describes (§4.2.3): ``ToTensorImage`` →
+``GrayScale`` → ``Resize(64, 64)`` → ``FlattenObservation``: a 4096-vector in [0, 1].
+
+Example:
+    >>> env = make_env("CartPole-v1", num_envs=4, seed=0)
+    >>> env.rollout(3)["observation"].shape
+    torch.Size([4, 3, 4])
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import torch
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from torchrl.envs import (
+    Compose,
+    DoubleToFloat,
+    EnvBase,
+    FlattenObservation,
+    GrayScale,
+    GymWrapper,
+    Resize,
+    RewardSum,
+    StepCounter,
+    ToTensorImage,
+    TransformedEnv,
+)
+
+__all__ = ["make_env", "is_atari", "check_env_id"]
+
+
+def is_atari(env_id: str) -> bool:
+    return env_id.startswith("ALE/")
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise ``ValueError`` naming ``env_id`` unless gymnasium knows it."""
+    if is_atari(env_id):
+        import ale_py
+
+        gym.register_envs(ale_py)
+    if env_id not in gym.registry:
+        close = [k for k in gym.registry if k.split("/")[-1].lower().startswith(
+            env_id.split("/")[-1][:4].lower())][:5]
+        hint = f"; did you mean one of {close}?" if close else ""
+        raise ValueError(f"env.id: unknown gymnasium environment {env_id!r}{hint}")
+
+
+def _single(env_id: str, atari_kwargs: dict):
+    def build():
+        if is_atari(env_id):
+            import ale_py
+
+            gym.register_envs(ale_py)
+            return gym.make(env_id, **atari_kwargs)
+        return gym.make(env_id)
+
+    return build
+
+
+def make_env(
+    env_id: str,
+    num_envs: int = 1,
+    seed: int | None = None,
+    device: torch.device | str = "cpu",
+    frame_skip: int = 4,
+    repeat_action_probability: float = 0.25,
+    image_size: int = 64,
+) -> EnvBase:
+    """A batched TorchRL env over ``num_envs`` copies of ``env_id``.
+
+    Observations are under ``"observation"``; ``"episode_reward"`` (RewardSum) and
+    ``"step_count"`` (StepCounter) track episodes. Atari ids (``ALE/...``) get the
+    seed's pixel pipeline and v5's sticky actions / frame skip unless overridden.
+    """
+    check_env_id(env_id)
+    if num_envs < 1:
+        raise ValueError(f"env.num_envs must be ≥ 1, got {num_envs}")
+    atari_kwargs = {"frameskip": frame_skip,
+                    "repeat_action_probability": repeat_action_probability}
+    vector = SyncVectorEnv([_single(env_id, atari_kwargs)] * num_envs,
+                           autoreset_mode=AutoresetMode.DISABLED)
+    env = GymWrapper(vector, device=device)
+    transforms = []
+    if is_atari(env_id):
+        transforms += [
+            ToTensorImage(in_keys=["observation"]),
+            GrayScale(in_keys=["observation"]),
+            Resize(image_size, image_size, in_keys=["observation"]),
+            FlattenObservation(-3, -1, in_keys=["observation"]),
+        ]
+    else:
+        transforms.append(DoubleToFloat())
+    transforms += [RewardSum(), StepCounter()]
+    env = TransformedEnv(env, Compose(*transforms))
+    if seed is not None:
+        env.set_seed(seed)
+    return env

@@ -1,0 +1,118 @@
+r"""Policy and value networks for the recipes, built from an env's specs.
+
+* :func:`make_actor` — a TorchRL ``ProbabilisticActor``: a softmax policy for discrete
+  actions (``OneHotCategorical`` for one-hot action specs, ``Categorical`` for index
+  specs) or a diagonal Gaussian with a state-independent log-std for continuous ones.
+  ``hidden=(64,)`` on 64×64 frames is the seed's policy (§4.2.3): one 64-unit layer and
+  a softmax, 262,468 parameters on Breakout. The seed does not name the activation; we
+  use tanh by default (``activation=`` changes it).
+* :func:`make_critic` — a ``ValueOperator`` MLP writing ``state_value``.
+
+Example:
+    >>> from torchrl.data import OneHot
+    >>> actor = make_actor(64 * 64, OneHot(4), hidden=(64,))
+    >>> sum(p.numel() for p in actor.parameters())
+    262468
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from tensordict.nn import TensorDictModule
+from torchrl.data import Categorical, OneHot, TensorSpec
+from torchrl.modules import (
+    MLP,
+    IndependentNormal,
+    OneHotCategorical,
+    ProbabilisticActor,
+    ValueOperator,
+)
+
+__all__ = ["make_actor", "make_critic", "ACTIVATIONS"]
+
+ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU, "elu": torch.nn.ELU}
+
+
+def _activation(name: str) -> type[torch.nn.Module]:
+    if name not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {name!r}")
+    return ACTIVATIONS[name]
+
+
+class _StateIndependentScale(torch.nn.Module):
+    """loc ↦ (loc, exp(log_std)) with a learned log-std per action dimension."""
+
+    def __init__(self, action_dim: int, initial_log_std: float) -> None:
+        super().__init__()
+        self.log_std = torch.nn.Parameter(torch.full((action_dim,), float(initial_log_std)))
+
+    def forward(self, loc: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return loc, self.log_std.exp().expand_as(loc)
+
+
+def make_actor(
+    obs_dim: int,
+    action_spec: TensorSpec,
+    hidden: Sequence[int] = (64, 64),
+    activation: str = "tanh",
+    initial_log_std: float = 0.0,
+    in_key: str = "observation",
+    policy: str = "auto",
+) -> ProbabilisticActor:
+    """A stochastic policy for ``action_spec`` (one-hot, index, or continuous box).
+
+    ``policy`` is ``"auto"`` (from the spec), ``"categorical"`` or ``"gaussian"``; a
+    policy that cannot serve the spec raises ``ValueError``.
+    """
+    act = _activation(activation)
+    discrete = isinstance(action_spec, (OneHot, Categorical))
+    if policy not in ("auto", "categorical", "gaussian"):
+        raise ValueError(f"policy must be auto, categorical or gaussian, got {policy!r}")
+    if policy == "categorical" and not discrete:
+        raise ValueError(
+            f"a categorical policy cannot serve the continuous action spec "
+            f"{type(action_spec).__name__}{tuple(action_spec.shape)}"
+        )
+    if policy == "gaussian" and discrete:
+        raise ValueError(
+            f"a gaussian policy cannot serve the discrete action spec "
+            f"{type(action_spec).__name__}(n={action_spec.space.n})"
+        )
+    if discrete:
+        n = action_spec.space.n
+        net = MLP(in_features=obs_dim, out_features=n, num_cells=list(hidden),
+                  activation_class=act)
+        one_hot = isinstance(action_spec, OneHot)
+        dist = OneHotCategorical if one_hot else torch.distributions.Categorical
+        return ProbabilisticActor(
+            TensorDictModule(net, [in_key], ["logits"]),
+            in_keys=["logits"], distribution_class=dist, return_log_prob=True,
+            spec=action_spec,
+        )
+    if not action_spec.dtype.is_floating_point:
+        raise ValueError(f"no policy for the action spec {type(action_spec).__name__}")
+    action_dim = action_spec.shape[-1]
+    net = torch.nn.Sequential(
+        MLP(in_features=obs_dim, out_features=action_dim, num_cells=list(hidden),
+            activation_class=act),
+        _StateIndependentScale(action_dim, initial_log_std),
+    )
+    return ProbabilisticActor(
+        TensorDictModule(net, [in_key], ["loc", "scale"]),
+        in_keys=["loc", "scale"], distribution_class=IndependentNormal, return_log_prob=True,
+        spec=action_spec,
+    )
+
+
+def make_critic(
+    obs_dim: int,
+    hidden: Sequence[int] = (64, 64),
+    activation: str = "tanh",
+    in_key: str = "observation",
+) -> ValueOperator:
+    """V(s): an MLP writing ``state_value``."""
+    net = MLP(in_features=obs_dim, out_features=1, num_cells=list(hidden),
+              activation_class=_activation(activation))
+    return ValueOperator(net, in_keys=[in_key])

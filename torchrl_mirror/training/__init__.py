@@ -1,0 +1,20 @@
+"""Plumbing every recipe shares: the command line, config checks, the run folder,
+atomic checkpoints, deterministic evaluation, summaries and learning curves."""
+
+from torchrl_mirror.training.checkpoint import load_checkpoint, save_checkpoint
+from torchrl_mirror.training.cli import ConfigError, check, run_recipe
+from torchrl_mirror.training.evaluation import evaluate_policy
+from torchrl_mirror.training.run_folder import RunFolder
+from torchrl_mirror.training.summary import EvalCurve, frames_to_threshold
+
+__all__ = [
+    "ConfigError",
+    "check",
+    "run_recipe",
+    "RunFolder",
+    "save_checkpoint",
+    "load_checkpoint",
+    "evaluate_policy",
+    "EvalCurve",
+    "frames_to_threshold",
+]

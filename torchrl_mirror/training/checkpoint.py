@@ -1,0 +1,46 @@
+"""Atomic checkpoints: a crash mid-save never leaves a corrupt or half-written file."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import torch
+
+from torchrl_mirror.training.run_folder import atomic_write_bytes
+
+__all__ = ["save_checkpoint", "load_checkpoint"]
+
+_FORMAT = "torchrl_mirror.checkpoint/1"
+
+
+def save_checkpoint(path: str | Path, state: dict) -> Path:
+    """``torch.save`` ``state`` to ``path`` atomically (temporary file, then rename)."""
+    buffer = io.BytesIO()
+    torch.save({"format": _FORMAT, **state}, buffer)
+    atomic_write_bytes(Path(path), buffer.getvalue())
+    return Path(path)
+
+
+def load_checkpoint(path: str | Path, setting: str = "checkpoint.resume") -> dict:
+    """Load a checkpoint written by :func:`save_checkpoint`; a missing, foreign or
+    corrupt file raises ``ValueError`` naming ``setting``."""
+    from torchrl_mirror.training.cli import ConfigError
+
+    path = Path(path)
+    if path.is_dir():
+        candidates = sorted(path.glob("*.pt"))
+        if not candidates:
+            raise ConfigError(f"{setting}: no checkpoint (*.pt) in {path}")
+        path = candidates[-1]
+    if not path.exists():
+        raise ConfigError(f"{setting}: no such checkpoint {str(path)!r}")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:  # any unpickling failure means a corrupt file
+        raise ConfigError(
+            f"{setting}: {str(path)!r} is not a readable checkpoint ({err})"
+        ) from None
+    if not isinstance(state, dict) or state.get("format") != _FORMAT:
+        raise ConfigError(f"{setting}: {str(path)!r} is not a torchrl_mirror checkpoint")
+    return state
