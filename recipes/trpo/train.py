@@ -126,7 +126,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.optim.critic_lr)
 
     # 5. resume: parameters, optimizer states, counters, evaluation curve, RNG
-    frames, iteration, curve, resumed_from = 0, 0, EvalCurve(), None
+    frames, iteration, curve, resumed_from, behaviour = 0, 0, EvalCurve(), None, []
     if cfg.checkpoint.resume is not None:
         state = load_checkpoint(cfg.checkpoint.resume)
         actor.load_state_dict(state["actor"])
@@ -135,6 +135,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         trpo.load_state_dict(state["mirror_descent"])
         frames, iteration = state["frames"], state["iteration"]
         curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
+        behaviour = state.get("behaviour", [])
         torch.set_rng_state(state["rng"])
         resumed_from = {"frames": frames, "iteration": iteration,
                         "actor_checksum": parameter_checksum(actor)}
@@ -144,6 +145,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     def checkpoint() -> None:
         save_checkpoint(run.checkpoints / f"iteration_{iteration:06d}.pt", {
             "frames": frames, "iteration": iteration, "eval_curve": curve.points,
+            "behaviour": behaviour,
             "actor": actor.state_dict(), "critic": critic.state_dict(),
             "critic_optimizer": critic_optim.state_dict(),
             "mirror_descent": trpo.state_dict(), "rng": torch.get_rng_state(),
@@ -186,6 +188,14 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
                 critic_optim.zero_grad()
                 critic_loss(flat[index])["loss_critic"].backward()
                 critic_optim.step()
+        # what the policy does: its mean entropy and the share of each action in the batch
+        with torch.no_grad():
+            entropy = surrogate.current_dist(flat).entropy().mean().item()
+        action = flat["action"]
+        shares = (action.float().mean(0) if action.ndim > 1 and action.shape[-1] > 1
+                  and not action.is_floating_point() else None)
+        behaviour.append({"frames": frames, "policy_entropy": entropy,
+                          "action_shares": shares.tolist() if shares is not None else None})
         done = batch["next", "done"].squeeze(-1)
         if done.any():
             train_return = batch["next", "episode_reward"][done].mean().item()
@@ -194,6 +204,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         if logger is not None:
             for key in ("kl", "surrogate_after", "backtracks", "accepted", "cg_residual"):
                 logger.log_scalar(f"train/{key}", float(info[key]), step=frames)
+            logger.log_scalar("train/policy_entropy", entropy, step=frames)
         if frames >= next_eval or frames >= cfg.collector.total_frames:
             train_seconds += time.perf_counter() - start
             evaluate()
@@ -217,6 +228,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         "best_eval_return": curve.best,
         "eval_curve": curve.points,
         "resumed_from": resumed_from,
+        "behaviour": behaviour,  # per iteration: policy entropy, share of each action
     }
     run.write_json("summary.json", summary)
     curve.plot(run.path / "learning_curve.png",

@@ -89,3 +89,35 @@ def test_corrupt_checkpoint_is_refused(tmp_path):
     proc = run(tmp_path / "run", "collector.total_frames=2048", f"checkpoint.resume={bad}")
     assert proc.returncode == 2 and "is not a readable checkpoint" in proc.stderr
     assert not (tmp_path / "run").exists()
+
+
+def _csv(path: Path) -> list[float]:
+    return [float(line.split(",")[1]) for line in path.read_text().splitlines() if line]
+
+
+def test_pendulum_gaussian_policy_improves(tmp_path):
+    proc = run(tmp_path / "run", "--config-name", "config_pendulum", "collector.total_frames=20480",
+               "collector.frames_per_batch=2048", "eval.interval_frames=10240")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    curve = summary["eval_curve"]
+    assert curve[-1][1] > curve[0][1] + 200  # from about -1200 (seed 0: -1181 → -627)
+    scalars = tmp_path / "run" / "trpo" / "scalars" / "train"
+    kls, accepted = _csv(scalars / "kl.csv"), _csv(scalars / "accepted.csv")
+    assert all(k <= 0.02 * (1 + 1e-6) for k, a in zip(kls, accepted, strict=True) if a)
+
+
+def test_atari_config_builds_the_seed_policy_and_steps(tmp_path):
+    proc = run(tmp_path / "run", "--config-name", "config_atari", "collector.total_frames=1024",
+               "collector.frames_per_batch=512", "env.num_envs=4", "eval.episodes=1",
+               "eval.max_steps=20", "optim.critic_epochs=1", timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    ckpt = torch.load(tmp_path / "run" / "checkpoints" / "iteration_000002.pt",
+                      weights_only=False)
+    assert sum(v.numel() for v in ckpt["actor"].values()) == 262_468
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    for step in summary["behaviour"]:
+        assert abs(sum(step["action_shares"]) - 1) < 1e-6 and len(step["action_shares"]) == 4
+        assert 0 < step["policy_entropy"] <= torch.log(torch.tensor(4.0)).item() + 1e-6
+    scalars = tmp_path / "run" / "trpo" / "scalars" / "train"
+    assert all(k <= 0.01 * (1 + 1e-6) for k in _csv(scalars / "kl.csv"))
