@@ -15,6 +15,13 @@ collector:
   total_frames: 100000
   backend: local             # local (one process); other backends: not available yet
 
+sampling: single_path        # single_path: trajectories + GAE (TorchRL collector)
+                             # vine: rollout set, every action tried, short branches (TRPO §5.2)
+vine:                        # used when sampling=vine (classic-control envs)
+  n_states: 64               # rollout-set states per iteration
+  rollout_length: 30         # steps per branch, the first being the tried action
+  stride: 4                  # trunk steps between rollout-set states
+
 model:
   policy: auto               # auto (from the action space) | categorical | gaussian
   hidden: [64, 64]           # policy MLP

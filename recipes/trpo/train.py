@@ -29,7 +29,7 @@ from torchrl.collectors import Collector
 from torchrl.objectives.value import GAE
 from torchrl.record.loggers import get_logger
 
-from torchrl_mirror.envs import check_env_id, make_env
+from torchrl_mirror.envs import VineSampler, check_env_id, is_atari, make_env
 from torchrl_mirror.models import ACTIVATIONS, make_actor, make_critic
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, SurrogateLoss
 from torchrl_mirror.optim import MirrorDescent
@@ -61,6 +61,14 @@ def check_config(cfg: DictConfig) -> None:
           f"must be a positive multiple of env.num_envs={cfg.env.num_envs}, got {fpb}")
     check(cfg.collector.total_frames >= fpb, "collector.total_frames",
           f"must be ≥ collector.frames_per_batch={fpb}, got {cfg.collector.total_frames}")
+    check(cfg.sampling in ("single_path", "vine"), "sampling",
+          f"single_path or vine, got {cfg.sampling!r}")
+    if cfg.sampling == "vine":
+        check(not is_atari(cfg.env.id), "sampling",
+              "vine is implemented for classic-control envs in this version, not ALE/...")
+        for key in ("n_states", "rollout_length", "stride"):
+            check(isinstance(cfg.vine[key], int) and cfg.vine[key] >= 1, f"vine.{key}",
+                  f"must be an integer ≥ 1, got {cfg.vine[key]!r}")
     check(cfg.collector.backend == "local", "collector.backend",
           f"only 'local' is available in this version, got {cfg.collector.backend!r}")
     check(cfg.model.activation in ACTIVATIONS, "model.activation",
@@ -152,12 +160,26 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             "config": OmegaConf.to_container(cfg),
         })
 
-    # 6. collector, logger, progress bar
-    collector = Collector(
-        env, actor, frames_per_batch=cfg.collector.frames_per_batch,
-        total_frames=cfg.collector.total_frames - frames, device=device,
-        auto_register_policy_transforms=False, track_traj_ids=False,
-    )
+    # 6. sampling (single path: TorchRL's collector; vine: rollout set + branches),
+    #    logger, progress bar
+    if cfg.sampling == "vine":
+        vine = VineSampler(cfg.env.id, actor, n_states=cfg.vine.n_states,
+                           rollout_length=cfg.vine.rollout_length, stride=cfg.vine.stride,
+                           gamma=cfg.loss.gamma, seed=cfg.seed)
+
+        def vine_batches():
+            while frames < cfg.collector.total_frames:
+                yield vine.sample()
+
+        collector = None
+        batches = vine_batches()
+    else:
+        collector = Collector(
+            env, actor, frames_per_batch=cfg.collector.frames_per_batch,
+            total_frames=cfg.collector.total_frames - frames, device=device,
+            auto_register_policy_transforms=False, track_traj_ids=False,
+        )
+        batches = iter(collector)
     logger = None
     if cfg.logger.backend != "none":
         logger = get_logger(cfg.logger.backend, logger_name=str(run.path), experiment_name="trpo")
@@ -176,14 +198,16 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     next_eval = (frames // cfg.eval.interval_frames + 1) * cfg.eval.interval_frames
 
     # 7. the loop: collect → GAE → trust-region step → critic fit → evaluate → checkpoint
-    for batch in collector:
-        frames += batch.numel()
+    for batch in batches:
+        new_frames = vine.last_frames if cfg.sampling == "vine" else batch.numel()
+        frames += new_frames
         iteration += 1
-        with torch.no_grad():
-            gae(batch)  # writes "advantage" and "value_target"
-        info = trpo.step(batch)
         flat = batch.reshape(-1)
-        for _ in range(cfg.optim.critic_epochs):
+        if cfg.sampling == "single_path":
+            with torch.no_grad():
+                gae(batch)  # writes "advantage" and "value_target"
+        info = trpo.step(batch)  # vine: the all-actions surrogate on advantage_per_action
+        for _ in range(cfg.optim.critic_epochs if cfg.sampling == "single_path" else 0):
             for index in torch.randperm(flat.numel()).split(cfg.optim.critic_minibatch):
                 critic_optim.zero_grad()
                 critic_loss(flat[index])["loss_critic"].backward()
@@ -196,11 +220,11 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
                   and not action.is_floating_point() else None)
         behaviour.append({"frames": frames, "policy_entropy": entropy,
                           "action_shares": shares.tolist() if shares is not None else None})
-        done = batch["next", "done"].squeeze(-1)
-        if done.any():
+        done = batch["next", "done"].squeeze(-1) if "next" in batch.keys() else None  # noqa: SIM118
+        if done is not None and done.any():
             train_return = batch["next", "episode_reward"][done].mean().item()
             progress.set_postfix(train_return=f"{train_return:.1f}", kl=f"{info['kl']:.4f}")
-        progress.update(batch.numel())
+        progress.update(new_frames)
         if logger is not None:
             for key in ("kl", "surrogate_after", "backtracks", "accepted", "cg_residual"):
                 logger.log_scalar(f"train/{key}", float(info[key]), step=frames)
@@ -214,12 +238,14 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             checkpoint()
     train_seconds += time.perf_counter() - start
     progress.close()
-    collector.shutdown()
+    if collector is not None:
+        collector.shutdown()
     checkpoint()
 
     # 8. summary.json and the learning curve
     summary = {
-        "algorithm": f"trpo ({cfg.loss.kl_direction} KL)",
+        "algorithm": f"trpo ({cfg.loss.kl_direction} KL"
+                     + (", vine)" if cfg.sampling == "vine" else ")"),
         "env": cfg.env.id,
         "frames": frames,
         "wall_s": train_seconds,

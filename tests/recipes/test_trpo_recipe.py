@@ -121,3 +121,12 @@ def test_atari_config_builds_the_seed_policy_and_steps(tmp_path):
         assert 0 < step["policy_entropy"] <= torch.log(torch.tensor(4.0)).item() + 1e-6
     scalars = tmp_path / "run" / "trpo" / "scalars" / "train"
     assert all(k <= 0.01 * (1 + 1e-6) for k in _csv(scalars / "kl.csv"))
+
+
+def test_vine_sampling_learns_cartpole(tmp_path):
+    proc = run(tmp_path / "run", "sampling=vine", "collector.total_frames=15000",
+               "eval.interval_frames=5000", "vine.n_states=64", "vine.rollout_length=30")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["algorithm"] == "trpo (forward KL, vine)"
+    assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 100

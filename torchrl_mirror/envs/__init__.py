@@ -2,5 +2,6 @@
 
 from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
 from torchrl_mirror.envs.gym import check_env_id, is_atari, make_env
+from torchrl_mirror.envs.vine import VineSampler
 
-__all__ = ["FiniteMDPEnv", "make_env", "is_atari", "check_env_id"]
+__all__ = ["FiniteMDPEnv", "make_env", "is_atari", "check_env_id", "VineSampler"]

@@ -1,0 +1,57 @@
+"""Vine sampling: branch returns are the true discounted returns from restored states, and
+the branches of one state share their random numbers."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from torchrl.data import OneHot
+
+from torchrl_mirror.envs import VineSampler
+from torchrl_mirror.envs.vine import _Snapshot
+from torchrl_mirror.models import make_actor
+
+
+def test_one_step_branches_give_the_reward_and_zero_mean_advantages():
+    torch.manual_seed(0)
+    actor = make_actor(4, OneHot(2))
+    vine = VineSampler("CartPole-v1", actor, n_states=4, rollout_length=1, stride=3, seed=1)
+    batch = vine.sample()
+    assert torch.equal(batch["q_values"], torch.ones(4, 2))  # CartPole pays 1 per step
+    probs = torch.softmax(batch["logits"], -1)
+    assert torch.allclose((probs * batch["advantage_per_action"]).sum(-1), torch.zeros(4),
+                          atol=1e-6)
+    assert vine.last_frames == 4 * (3 + 2)
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v1", "ALE/Breakout-v5"])
+def test_snapshots_restore_the_simulator_exactly(env_id):
+    import ale_py
+
+    gym.register_envs(ale_py)
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(1)
+    snapshot = _Snapshot(env)
+    actions = [1, 0, 1, 1, 0, 1, 0, 0] if "CartPole" in env_id else [1, 2, 3, 2, 1, 0, 3, 3]
+    first = [snapshot.restore().step(a)[0] for a in actions[:1]]
+    runs = []
+    for _ in range(2):
+        branch = snapshot.restore()
+        runs.append([np.asarray(branch.step(a)[0]).copy() for a in actions])
+    assert all(np.array_equal(x, y) for x, y in zip(runs[0], runs[1], strict=True))
+    assert np.array_equal(first[0], runs[0][0])
+    other = snapshot.restore()
+    moved = np.asarray(other.step(actions[0] ^ 1 if "CartPole" in env_id else 0)[0])
+    assert not np.array_equal(moved, runs[0][0]) or "ALE" in env_id
+
+
+def test_vine_rejects_what_it_cannot_do():
+    actor = make_actor(3, OneHot(2))
+    with pytest.raises(ValueError, match="no discrete action space"):
+        VineSampler("Pendulum-v1", actor)
+    with pytest.raises(ValueError, match="vine.n_states"):
+        VineSampler("CartPole-v1", actor, n_states=0)

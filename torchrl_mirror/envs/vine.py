@@ -1,0 +1,177 @@
+r"""TRPO's vine sampling (Schulman et al. 2015, §5.2): a rollout set of states, every action
+tried from each, short rollouts from restored simulator states with common random numbers.
+
+1. **Trunk.** The policy runs for ``n_states · stride`` steps; every ``stride``-th state
+   joins the rollout set, with a snapshot of the simulator (ALE ``cloneState`` with its
+   RNG; a deep copy of a classic-control env).
+2. **Branches.** From each snapshot, every action a is taken once, then the policy for
+   ``rollout_length − 1`` more steps. All branches of one state share their random numbers
+   (the same generator seed for the policy, the same simulator RNG state), so the
+   differences between Q̂(s, a) come from the actions, not from noise.
+3. **Advantages.** Q̂(s, a) = Σ_t γ^t r_t along the branch (cut at termination);
+   Â(s, a) = Q̂(s, a) − Σ_b π(b|s) Q̂(s, b). The batch carries them for every action as
+   ``advantage_per_action``, so :class:`~torchrl_mirror.objectives.SurrogateLoss` uses
+   the all-actions estimator Σ_a π_θ(a|s) Â(s, a) with no importance weights.
+
+Branches of all states are stepped in lockstep, one batched policy call per step.
+No peer library (sb3-contrib, Tianshou, baselines) implements the vine.
+
+Example:
+    >>> import torch
+    >>> from torchrl.data import OneHot
+    >>> from torchrl_mirror.models import make_actor
+    >>> actor = make_actor(4, OneHot(2))
+    >>> vine = VineSampler("CartPole-v1", actor, n_states=8, rollout_length=10, seed=0)
+    >>> batch = vine.sample()
+    >>> tuple(batch["advantage_per_action"].shape), vine.frames_per_sample
+    ((8, 2), 192)
+"""
+
+from __future__ import annotations
+
+import copy
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from torchrl_mirror.envs.gym import check_env_id, is_atari
+
+__all__ = ["VineSampler"]
+
+
+class _Snapshot:
+    """A restorable copy of one gymnasium env's simulator state."""
+
+    def __init__(self, env: gym.Env) -> None:
+        ale = getattr(env.unwrapped, "ale", None)
+        if ale is not None:
+            self.kind, self.state = "ale", ale.cloneState(include_rng=True)
+            self.env = env
+        else:
+            self.kind, self.state = "copy", copy.deepcopy(env)
+
+    def restore(self) -> gym.Env:
+        if self.kind == "ale":
+            self.env.unwrapped.ale.restoreState(self.state)
+            return self.env
+        return copy.deepcopy(self.state)
+
+
+class VineSampler:
+    """Vine batches for TRPO on a gymnasium env with discrete actions.
+
+    Args:
+        env_id: a gymnasium id (classic control or ``ALE/...``).
+        actor: the policy (a TorchRL ProbabilisticActor with a categorical output).
+        n_states: size of the rollout set per batch.
+        rollout_length: steps per branch, the first being the tried action.
+        stride: trunk steps between two rollout-set states.
+        gamma: discount of the branch returns.
+        seed: seed of the trunk env and of the common random numbers.
+    """
+
+    def __init__(
+        self,
+        env_id: str,
+        actor: TensorDictModule,
+        n_states: int = 64,
+        rollout_length: int = 20,
+        stride: int = 4,
+        gamma: float = 0.99,
+        seed: int = 0,
+        **make_kwargs,
+    ) -> None:
+        check_env_id(env_id)
+        if is_atari(env_id):
+            raise ValueError(
+                "VineSampler: Atari needs the pixel pipeline on raw frames, which this "
+                "version does not apply to branches; use a classic-control env"
+            )
+        for name, value in (("n_states", n_states), ("rollout_length", rollout_length),
+                            ("stride", stride)):
+            if not (isinstance(value, int) and value >= 1):
+                raise ValueError(f"vine.{name} must be an integer ≥ 1, got {value!r}")
+        self.env_id, self.actor = env_id, actor
+        self.n_states, self.rollout_length, self.stride = n_states, rollout_length, stride
+        self.gamma, self.seed = float(gamma), int(seed)
+        self._trunk = gym.make(env_id, **make_kwargs)
+        if not isinstance(self._trunk.action_space, gym.spaces.Discrete):
+            raise ValueError(f"VineSampler: {env_id} has no discrete action space")
+        self.n_actions = int(self._trunk.action_space.n)
+        self._obs, _ = self._trunk.reset(seed=seed)
+        self._calls = 0
+        self.last_frames = 0
+
+    @property
+    def frames_per_sample(self) -> int:
+        """At most this many env steps per :meth:`sample` (trunk plus all branches; a
+        branch that terminates early takes fewer, see ``last_frames``)."""
+        return self.n_states * (self.stride + self.n_actions * self.rollout_length)
+
+    def _policy(self, obs: np.ndarray, generator: torch.Generator):
+        """Logits and sampled one-hot actions for a batch of observations."""
+        td = TensorDict({"observation": torch.as_tensor(obs, dtype=torch.float32)},
+                        [obs.shape[0]])
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            logits = self.actor(td)["logits"]
+        actions = torch.multinomial(torch.softmax(logits, -1), 1, generator=generator)
+        return logits, actions.squeeze(-1).numpy()
+
+    def sample(self) -> TensorDict:
+        """One vine batch: ``observation``, ``logits`` (the behaviour), ``action`` (its
+        sampled one-hot action), ``advantage_per_action`` and ``q_values`` [N, |A|]."""
+        self._calls += 1
+        generator = torch.Generator().manual_seed(self.seed * 1_000_003 + self._calls)
+        # 1. trunk: rollout-set states and snapshots
+        observations, snapshots = [], []
+        for _ in range(self.n_states):
+            for _ in range(self.stride):
+                _, action = self._policy(self._obs[None], generator)
+                self._obs, _, terminated, truncated, _ = self._trunk.step(int(action[0]))
+                if terminated or truncated:
+                    self._obs, _ = self._trunk.reset()
+            observations.append(np.asarray(self._obs, dtype=np.float32).copy())
+            snapshots.append(_Snapshot(self._trunk))
+        # 2. branches: every (state, action), in lockstep, common random numbers per state
+        A, N, H = self.n_actions, self.n_states, self.rollout_length
+        branches = [snapshots[i].restore() for i in range(N) for _ in range(A)]
+        q = np.zeros(N * A)
+        alive = np.ones(N * A, dtype=bool)
+        obs = np.zeros((N * A, *np.shape(observations[0])), dtype=np.float32)
+        steps, discount = N * self.stride, 1.0
+        for t in range(H):
+            if t == 0:
+                actions = np.tile(np.arange(A), N)  # the tried action
+            else:
+                # inverse-CDF sampling with one uniform per state, shared by its A
+                # branches: common random numbers
+                logits, _ = self._policy(obs, generator)
+                cdf = torch.softmax(logits, -1).reshape(N, A, A).cumsum(-1)
+                u = torch.rand(N, 1, 1, generator=generator)
+                actions = (cdf < u).sum(-1).clamp(max=A - 1).reshape(-1).numpy()
+            for j, env in enumerate(branches):
+                if not alive[j]:
+                    continue
+                o, r, terminated, truncated, _ = env.step(int(actions[j]))
+                steps += 1
+                q[j] += discount * r
+                obs[j] = o
+                if terminated or truncated:
+                    alive[j] = False
+            discount *= self.gamma
+            if not alive.any():
+                break
+        self.last_frames = steps
+        q = torch.as_tensor(q.reshape(N, A), dtype=torch.float32)
+        obs_rs = torch.as_tensor(np.stack(observations))
+        td = TensorDict({"observation": obs_rs}, [N])
+        with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+            td = self.actor(td)
+        probs = torch.softmax(td["logits"], -1)
+        td["q_values"] = q
+        td["advantage_per_action"] = q - (probs * q).sum(-1, keepdim=True)
+        return td
