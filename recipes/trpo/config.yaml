@@ -13,7 +13,8 @@ env:
 collector:
   frames_per_batch: 1024     # frames per TRPO iteration, all copies together
   total_frames: 100000
-  backend: local             # local (one process); other backends: not available yet
+  backend: local             # local (one process) | ray (TorchRL's Ray collector, sync)
+  num_collectors: 2          # Ray workers when backend=ray
 
 sampling: single_path        # single_path: trajectories + GAE (TorchRL collector)
                              # vine: rollout set, every action tried, short branches (TRPO §5.2)

@@ -18,7 +18,9 @@ checkpoints/ to the run folder (hydra.run.dir=DIR to choose it).
 
 from __future__ import annotations
 
+import importlib.util
 import time
+from functools import partial
 from pathlib import Path
 
 import ale_py  # noqa: F401  (registers ALE/... envs, also in spawned workers)
@@ -69,8 +71,16 @@ def check_config(cfg: DictConfig) -> None:
         for key in ("n_states", "rollout_length", "stride"):
             check(isinstance(cfg.vine[key], int) and cfg.vine[key] >= 1, f"vine.{key}",
                   f"must be an integer ≥ 1, got {cfg.vine[key]!r}")
-    check(cfg.collector.backend == "local", "collector.backend",
-          f"only 'local' is available in this version, got {cfg.collector.backend!r}")
+    check(cfg.collector.backend in ("local", "ray"), "collector.backend",
+          f"local or ray, got {cfg.collector.backend!r}")
+    if cfg.collector.backend == "ray":
+        check(importlib.util.find_spec("ray") is not None, "collector.backend",
+              "ray is not installed (pip install 'torchrl-mirror[ray]')")
+        check(cfg.sampling == "single_path", "collector.backend", "ray needs sampling=single_path")
+        check(cfg.collector.num_collectors >= 1, "collector.num_collectors", "must be ≥ 1")
+        per_worker = cfg.env.num_envs * cfg.collector.num_collectors
+        check(fpb % per_worker == 0, "collector.frames_per_batch",
+              f"must be a multiple of env.num_envs × collector.num_collectors = {per_worker}")
     check(cfg.model.activation in ACTIVATIONS, "model.activation",
           f"one of {sorted(ACTIVATIONS)}, got {cfg.model.activation!r}")
     check(0 < cfg.loss.gamma <= 1, "loss.gamma", f"must be in (0, 1], got {cfg.loss.gamma}")
@@ -173,6 +183,20 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
 
         collector = None
         batches = vine_batches()
+    elif cfg.collector.backend == "ray":
+        # TorchRL's own distributed collector: sync=True, so every batch comes from the
+        # weights of the last step (on-policy); the workers' logs stay out of the way.
+        import ray
+
+        if not ray.is_initialized():
+            ray.init(log_to_driver=False, include_dashboard=False)
+        collector = Collector(
+            partial(make_env, cfg.env.id, cfg.env.num_envs, cfg.seed), actor,
+            backend="ray", num_collectors=cfg.collector.num_collectors, sync=True,
+            frames_per_batch=cfg.collector.frames_per_batch,
+            total_frames=cfg.collector.total_frames - frames,
+        )
+        batches = iter(collector)
     else:
         collector = Collector(
             env, actor, frames_per_batch=cfg.collector.frames_per_batch,
@@ -207,6 +231,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             with torch.no_grad():
                 gae(batch)  # writes "advantage" and "value_target"
         info = trpo.step(batch)  # vine: the all-actions surrogate on advantage_per_action
+        if cfg.collector.backend == "ray":
+            collector.update_policy_weights_()
         for _ in range(cfg.optim.critic_epochs if cfg.sampling == "single_path" else 0):
             for index in torch.randperm(flat.numel()).split(cfg.optim.critic_minibatch):
                 critic_optim.zero_grad()

@@ -130,3 +130,12 @@ def test_vine_sampling_learns_cartpole(tmp_path):
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["algorithm"] == "trpo (forward KL, vine)"
     assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 100
+
+
+def test_ray_backend_collects_with_two_workers_and_learns(tmp_path):
+    proc = run(tmp_path / "run", "collector.backend=ray", "collector.num_collectors=2",
+               "env.num_envs=4", "collector.total_frames=8192", timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["frames"] == 8192
+    assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 100
