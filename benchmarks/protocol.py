@@ -1,0 +1,76 @@
+"""The benchmark protocol (shared/PEERS.md), shared by every runner and the report.
+
+Frames are environment transitions summed over parallel envs. Evaluations happen at frame
+0 and every ``interval`` frames at update boundaries: ``episodes`` episodes of the
+deterministic policy on separate envs seeded ``seed + 10000``; evaluation time is
+excluded from training time. Frames-to-threshold is reported as the first evaluation at
+or above the threshold and as the frame from which every later evaluation stays there.
+
+Example:
+    >>> first_and_stable([(0, 10.0), (5000, 480.0), (10000, 400.0), (15000, 500.0)], 475)
+    (5000, 15000)
+    >>> iqm([1.0, 2.0, 3.0, 4.0, 100.0, 5.0, 6.0, 7.0])
+    4.5
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Callable, Sequence
+
+THRESHOLDS = {"CartPole-v1": 475.0, "Acrobot-v1": -100.0, "Pendulum-v1": -200.0}
+EVAL_INTERVAL = 5_000
+EVAL_EPISODES = 10
+EVAL_SEED_OFFSET = 10_000
+
+
+def first_and_stable(curve: Sequence[Sequence[float]], threshold: float):
+    """(first frame with return ≥ threshold, frame from which all later ones are ≥),
+    each ``None`` when it never happens."""
+    first = next((int(f) for f, r in curve if r >= threshold), None)
+    stable = None
+    for frame, ret in reversed(curve):
+        if ret < threshold:
+            break
+        stable = int(frame)
+    return first, stable
+
+
+def median(values: Sequence[float]) -> float:
+    v = sorted(values)
+    n = len(v)
+    return float("nan") if n == 0 else (v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2]))
+
+
+def iqm(values: Sequence[float]) -> float:
+    """Interquartile mean: the mean of the middle 50% (Agarwal et al. 2021)."""
+    v = sorted(values)
+    n = len(v)
+    if n == 0:
+        return float("nan")
+    lo, hi = n // 4, n - n // 4
+    middle = v[lo:hi] or v
+    return sum(middle) / len(middle)
+
+
+def bootstrap_ci(
+    values: Sequence[float],
+    statistic: Callable[[Sequence[float]], float] = median,
+    level: float = 0.95,
+    resamples: int = 2000,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """Percentile bootstrap interval of ``statistic`` over ``values``."""
+    if not values:
+        return (float("nan"), float("nan"))
+    rng = random.Random(seed)
+    stats = sorted(statistic([rng.choice(values) for _ in values]) for _ in range(resamples))
+    lo = stats[int(math.floor((1 - level) / 2 * resamples))]
+    hi = stats[min(resamples - 1, int(math.ceil((1 + level) / 2 * resamples)) - 1)]
+    return (lo, hi)
+
+
+def missing_as(values: Sequence[float | None], budget: float) -> list[float]:
+    """Runs that never reach a threshold count as the full budget (a lower bound)."""
+    return [budget if v is None else float(v) for v in values]

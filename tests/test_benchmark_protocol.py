@@ -1,0 +1,29 @@
+"""The benchmark protocol's arithmetic on synthetic curves."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from protocol import bootstrap_ci, first_and_stable, iqm, median, missing_as  # noqa: E402
+
+
+def test_first_and_stable_thresholds():
+    curve = [(0, 10), (5000, 480), (10000, 470), (15000, 476), (20000, 500)]
+    assert first_and_stable(curve, 475) == (5000, 15000)
+    assert first_and_stable(curve, 600) == (None, None)
+    assert first_and_stable([(0, 500), (5000, 500)], 475) == (0, 0)
+    assert first_and_stable([(0, 500), (5000, 100)], 475) == (0, None)
+
+
+def test_aggregates():
+    assert median([3, 1, 2]) == 2 and median([4, 1, 2, 3]) == 2.5
+    assert iqm([1, 2, 3, 4, 5, 6, 7, 100]) == pytest.approx(4.5)
+    assert missing_as([None, 10.0], 99) == [99.0, 10.0]
+    lo, hi = bootstrap_ci([5.0] * 10)
+    assert lo == hi == 5.0
+    lo, hi = bootstrap_ci(list(range(100)), seed=1)
+    assert lo < median(list(range(100))) < hi and hi - lo < 30
