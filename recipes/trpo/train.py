@@ -226,10 +226,10 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         new_frames = vine.last_frames if cfg.sampling == "vine" else batch.numel()
         frames += new_frames
         iteration += 1
-        flat = batch.reshape(-1)
         if cfg.sampling == "single_path":
             with torch.no_grad():
                 gae(batch)  # writes "advantage" and "value_target"
+        flat = batch.reshape(-1)  # after GAE, so the critic's minibatches carry its targets
         info = trpo.step(batch)  # vine: the all-actions surrogate on advantage_per_action
         if cfg.collector.backend == "ray":
             collector.update_policy_weights_()

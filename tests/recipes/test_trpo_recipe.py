@@ -16,9 +16,10 @@ SMALL = ["env.num_envs=8", "collector.frames_per_batch=1024", "eval.episodes=5",
          "eval.interval_frames=4096", "logger.backend=csv"]
 
 
-def run(run_dir: Path, *overrides: str, timeout: int = 300) -> subprocess.CompletedProcess:
+def run(run_dir: Path, *overrides: str, timeout: int = 300, small: bool = True):
     return subprocess.run(
-        [sys.executable, str(SCRIPT), f"hydra.run.dir={run_dir}", *SMALL, *overrides],
+        [sys.executable, str(SCRIPT), f"hydra.run.dir={run_dir}", *(SMALL if small else ()),
+         *overrides],
         capture_output=True, text=True, timeout=timeout, cwd=ROOT,
     )
 
@@ -96,12 +97,12 @@ def _csv(path: Path) -> list[float]:
 
 
 def test_pendulum_gaussian_policy_improves(tmp_path):
-    proc = run(tmp_path / "run", "--config-name", "config_pendulum", "collector.total_frames=20480",
-               "collector.frames_per_batch=2048", "eval.interval_frames=10240")
+    proc = run(tmp_path / "run", "--config-name", "config_pendulum",
+               "collector.total_frames=30720", "eval.interval_frames=10240", small=False)
     assert proc.returncode == 0, proc.stderr[-2000:]
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     curve = summary["eval_curve"]
-    assert curve[-1][1] > curve[0][1] + 200  # from about -1200 (seed 0: -1181 → -627)
+    assert curve[-1][1] > curve[0][1] + 400  # seed 0: -1181 at 0, -143 at 30,720 frames
     scalars = tmp_path / "run" / "trpo" / "scalars" / "train"
     kls, accepted = _csv(scalars / "kl.csv"), _csv(scalars / "accepted.csv")
     assert all(k <= 0.02 * (1 + 1e-6) for k, a in zip(kls, accepted, strict=True) if a)
