@@ -48,7 +48,23 @@ def run_all(config: str, seeds: list[int], out: Path, overrides: list[str]) -> l
 
 
 def load(run_dir: Path) -> dict:
-    summary = json.loads((run_dir / "summary.json").read_text())
+    """A finished run's summary.json, or — for a run still going or stopped — the same
+    fields from its latest checkpoint."""
+    if (run_dir / "summary.json").exists():
+        summary = json.loads((run_dir / "summary.json").read_text())
+    else:
+        import torch
+
+        latest = sorted((run_dir / "checkpoints").glob("*.pt"))[-1]
+        state = torch.load(latest, map_location="cpu", weights_only=False)
+        returns = [r for _, r in state["eval_curve"]]
+        summary = {
+            "algorithm": f"trpo ({state['config']['loss']['kl_direction']} KL)",
+            "env": state["config"]["env"]["id"], "frames": state["frames"],
+            "eval_curve": state["eval_curve"], "behaviour": state["behaviour"],
+            "final_eval_return": returns[-1], "best_eval_return": max(returns),
+            "unfinished": f"from {latest.name}",
+        }
     direction = "reverse" if "reverse" in summary["algorithm"] else "forward"
     return {"dir": str(run_dir), "direction": direction, **summary}
 
@@ -73,7 +89,7 @@ def plot(runs: list[dict], path: Path, action_names: list[str] | None) -> None:
         shares = list(zip(*[x["action_shares"] for x in b], strict=True))
         names = action_names or [f"action {i}" for i in range(len(shares))]
         ax.stackplot([x["frames"] for x in b], shares, labels=names[: len(shares)], alpha=0.85)
-        ax.set(title=f"action shares, {direction} KL (seed of {chosen[0]['dir'][-5:]})",
+        ax.set(title=f"action shares, {direction} KL ({Path(chosen[0]['dir']).name})",
                xlabel="frames", ylim=(0, 1))
         ax.legend(fontsize=7, loc="upper right")
     for ax in axes[:2]:
