@@ -140,3 +140,28 @@ def test_ray_backend_collects_with_two_workers_and_learns(tmp_path):
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["frames"] == 8192
     assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 100
+
+
+def test_kl_direction_script_compares_both_directions(tmp_path):
+    out = tmp_path / "kl"
+    proc = subprocess.run(
+        [sys.executable, str(SCRIPT.with_name("kl_direction.py")), "--seeds", "0",
+         "--out", str(out), "--", *SMALL, "collector.total_frames=4096"],
+        capture_output=True, text=True, timeout=300, cwd=ROOT,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    result = json.loads((out / "kl_direction.json").read_text())
+    assert set(result["by_direction"]) == {"forward", "reverse"}
+    for direction in ("forward", "reverse"):
+        assert len(result["by_direction"][direction]["final_eval_return"]) == 1
+        assert 0 < result["by_direction"][direction]["final_policy_entropy"][0] < 0.7
+    assert (out / "kl_direction.png").stat().st_size > 10_000
+    # a run's latest checkpoint stands in for a missing summary.json
+    (out / "forward_seed0" / "summary.json").unlink()
+    replot = subprocess.run(
+        [sys.executable, str(SCRIPT.with_name("kl_direction.py")), "--plot-only",
+         str(out / "forward_seed0"), str(out / "reverse_seed0"), "--out", str(out / "re")],
+        capture_output=True, text=True, timeout=120, cwd=ROOT,
+    )
+    assert replot.returncode == 0, replot.stderr[-2000:]
+    assert (out / "re" / "kl_direction.png").exists()
