@@ -6,7 +6,7 @@ import contextlib
 import math
 
 import torch
-from tensordict import TensorDictBase, TensorDictParams
+from tensordict import TensorDict, TensorDictBase, TensorDictParams
 from tensordict.nn import ProbabilisticTensorDictModule, TensorDictModule
 from torch import distributions as D
 from torchrl.data import (
@@ -110,6 +110,18 @@ class PolicyLossModule(LossModule):
     actor_network: TensorDictModule
     actor_network_params: TensorDictParams
     target_actor_network_params: TensorDictParams
+    OUTPUTS: tuple[str, ...] = ()  # forward's keys, in order; out_keys derives from it
+
+    @property
+    def out_keys(self) -> list[str]:
+        return list(self.OUTPUTS)
+
+    def _forward_value_estimator_keys(self, **kwargs) -> None:
+        """No value estimator by default (losses that have one override this)."""
+
+    def _outputs(self, values: dict) -> TensorDict:
+        """The output TensorDict, in OUTPUTS order; a missing key is a KeyError."""
+        return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])
 
     def _init_actor(self, actor_network: TensorDictModule, action_spec: TensorSpec | None):
         if not isinstance(actor_network, TensorDictModule):

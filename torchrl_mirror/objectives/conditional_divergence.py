@@ -31,7 +31,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.data import TensorSpec
@@ -107,13 +107,6 @@ class ConditionalDivergenceLoss(PolicyLossModule):
     def in_keys(self) -> list[NestedKey]:
         return list(self.actor_network.in_keys)
 
-    @property
-    def out_keys(self) -> list[str]:
-        return list(self.OUTPUTS)
-
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
-
     def divergence(self, tensordict: TensorDictBase) -> torch.Tensor:
         """Per-state KL in the configured direction, differentiable in θ."""
         old = self.behaviour_dist(tensordict)
@@ -131,4 +124,4 @@ class ConditionalDivergenceLoss(PolicyLossModule):
             "conditional_divergence": kl.detach().mean(),
             "conditional_divergence_max": kl.detach().max(),
         }
-        return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])
+        return self._outputs(values)

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.data import TensorSpec
@@ -89,13 +89,6 @@ class ConditionalEntropyLoss(PolicyLossModule):
     def in_keys(self) -> list[NestedKey]:
         return list(self.actor_network.in_keys)
 
-    @property
-    def out_keys(self) -> list[str]:
-        return list(self.OUTPUTS)
-
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
-
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         dist = self.current_dist(tensordict)
         h = self.per_state(entropy(dist, self.samples), tensordict)
@@ -104,4 +97,4 @@ class ConditionalEntropyLoss(PolicyLossModule):
             "policy_entropy": h.detach().mean(),
             "conditional_regularizer": -h.detach().mean(),
         }
-        return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])
+        return self._outputs(values)

@@ -28,7 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.data import TensorSpec
@@ -94,13 +94,6 @@ class ShannonEntropyLoss(PolicyLossModule):
     def in_keys(self) -> list[NestedKey]:
         return [*self.actor_network.in_keys, self.tensor_keys.state]
 
-    @property
-    def out_keys(self) -> list[str]:
-        return list(self.OUTPUTS)
-
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
-
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         state = self._require(tensordict, self.tensor_keys.state, "the finite state index")
         state = state.reshape(-1).long()
@@ -120,4 +113,4 @@ class ShannonEntropyLoss(PolicyLossModule):
             "conditional_term": conditional.detach(),
             "state_entropy": -state_term,
         }
-        return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])
+        return self._outputs(values)

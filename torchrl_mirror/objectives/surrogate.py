@@ -187,10 +187,6 @@ class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
         keys = self.tensor_keys
         return [*self.actor_network.in_keys, keys.action, keys.sample_log_prob]
 
-    @property
-    def out_keys(self) -> list[str]:
-        return list(self.OUTPUTS)
-
     def per_example(self, tensordict: TensorDictBase):
         """(π_θ/q · Â per example with gradient, extras, Â) — for line searches."""
         keys = self.tensor_keys
@@ -244,7 +240,7 @@ class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
             "approx_kl": extras.approx_kl.mean(),
             "advantage_mean": advantage.detach().mean(),
         }
-        return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])
+        return self._outputs(values)
 
 
 class CriticLoss(_ValueEstimatorMixin, LossModule):
