@@ -187,7 +187,8 @@ def test_proximal_mode_converges_to_the_exact_linearized_step():
     assert tv(policy_of(actor, 6), target) < 1e-3 < start
 
 
-def test_dual_averaging_fix_converges_to_the_exact_regularized_optimum():
+def _dual_averaging_fix_setup():
+    """A Garnet, a tabular actor, η = 2, the exact DA optimum and DualAveraging(fix)."""
     mdp = FiniteMDP.garnet(6, 3, branching=2, seed=3)
     actor = tabular_actor(random_logits(mdp, 0))
     step_size = 2.0
@@ -197,6 +198,11 @@ def test_dual_averaging_fix_converges_to_the_exact_regularized_optimum():
         schedule=StepSizeSchedule("constant", step_size), inner_steps=300,
         optimizer=torch.optim.Adam(actor.parameters(), lr=0.05),
     )
+    return mdp, actor, step_size, target, da
+
+
+def test_dual_averaging_fix_converges_to_the_exact_regularized_optimum():
+    mdp, actor, step_size, target, da = _dual_averaging_fix_setup()
     gaps = []
     for k in range(12):
         pi = policy_of(actor, 6)
@@ -267,15 +273,7 @@ def test_state_dict_round_trip_reproduces_the_next_step(mode):
 def test_dual_averaging_with_plain_advantages_settles_on_a_biased_point():
     """Neu et al.'s caveat: without the entropy in the value (plain A^π), the same
     iteration does not reach the regularized optimum."""
-    mdp = FiniteMDP.garnet(6, 3, branching=2, seed=3)
-    actor = tabular_actor(random_logits(mdp, 0))
-    step_size = 2.0
-    target = dual_averaging_step(mdp, step_size, "conditional")
-    da = DualAveraging(
-        SurrogateLoss(actor), ConditionalEntropyLoss(actor), mode="fix",
-        schedule=StepSizeSchedule("constant", step_size), inner_steps=300,
-        optimizer=torch.optim.Adam(actor.parameters(), lr=0.05),
-    )
+    mdp, actor, step_size, target, da = _dual_averaging_fix_setup()
     for k in range(12):
         pi = policy_of(actor, 6)
         da.step(exact_advantage_batch(mdp, actor, 1000, k, mdp.evaluate(pi).advantage))

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import contextlib
 import math
+from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDict, TensorDictBase, TensorDictParams
 from tensordict.nn import ProbabilisticTensorDictModule, TensorDictModule
+from tensordict.utils import NestedKey
 from torch import distributions as D
 from torchrl.data import (
     Binary,
@@ -28,6 +30,7 @@ __all__ = [
     "distribution_class_of",
     "check_actor_matches_action_spec",
     "PolicyLossModule",
+    "ActionKeys",
 ]
 
 REDUCTIONS = ("mean", "sum", "none")
@@ -98,6 +101,17 @@ def check_actor_matches_action_spec(
             f"action spec is continuous ({type(action_spec).__name__}); use a Normal, "
             "TanhNormal or IndependentNormal actor"
         )
+
+
+@dataclass
+class ActionKeys:
+    """Keys read from the batch by losses that need only the actor's inputs.
+
+    Attributes:
+        action: unused by the analytic entropy / KL; kept for ``set_keys`` symmetry.
+    """
+
+    action: NestedKey = "action"
 
 
 class PolicyLossModule(LossModule):

@@ -28,8 +28,6 @@ Example:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
@@ -37,6 +35,7 @@ from tensordict.utils import NestedKey
 from torchrl.data import TensorSpec
 
 from torchrl_mirror.objectives.common import (
+    ActionKeys,
     PolicyLossModule,
     check_positive,
     check_reduction,
@@ -70,18 +69,9 @@ class ConditionalDivergenceLoss(PolicyLossModule):
         "conditional_divergence_max",
     )
 
-    @dataclass
-    class _AcceptedKeys:
-        """Keys read from the batch.
-
-        Attributes:
-            action: unused by the analytic KL; kept for ``set_keys`` symmetry.
-        """
-
-        action: NestedKey = "action"
-
-    default_keys = _AcceptedKeys
-    tensor_keys: _AcceptedKeys
+    _AcceptedKeys = ActionKeys
+    default_keys = ActionKeys
+    tensor_keys: ActionKeys
 
     def __init__(
         self,

@@ -22,14 +22,13 @@ Example:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.data import TensorSpec
 
 from torchrl_mirror.objectives.common import (
+    ActionKeys,
     PolicyLossModule,
     check_positive,
     check_reduction,
@@ -56,18 +55,9 @@ class ConditionalEntropyLoss(PolicyLossModule):
 
     OUTPUTS = ("loss_conditional_entropy", "policy_entropy", "conditional_regularizer")
 
-    @dataclass
-    class _AcceptedKeys:
-        """Keys read from the batch.
-
-        Attributes:
-            action: unused by the analytic entropy; kept for ``set_keys`` symmetry.
-        """
-
-        action: NestedKey = "action"
-
-    default_keys = _AcceptedKeys
-    tensor_keys: _AcceptedKeys
+    _AcceptedKeys = ActionKeys
+    default_keys = ActionKeys
+    tensor_keys: ActionKeys
 
     def __init__(
         self,
