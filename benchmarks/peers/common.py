@@ -1,0 +1,107 @@
+"""What every peer script shares: the protocol's evaluation, its clock and the result file.
+
+Peer scripts run in the peer's own interpreter (``--peer-python``), so this file needs only
+gymnasium and numpy; it never imports torchrl_mirror.
+
+The evaluation follows shared/PEERS.md: ``episodes`` episodes of the deterministic policy on
+separate envs, episode ``i`` seeded ``seed + 10000 + i``, at frame 0 and at the first update
+boundary at or after every ``interval`` frames, and once more at the end. Time spent
+evaluating is kept out of the training wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Callable
+from importlib.metadata import PackageNotFoundError, version
+
+import gymnasium as gym
+import numpy as np
+
+EVAL_SEED_OFFSET = 10_000
+
+
+def parse_args(description: str) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--env", default="CartPole-v1")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--frames", type=int, default=100_000)
+    parser.add_argument("--interval", type=int, default=5_000)
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--out", required=True)
+    return parser.parse_args()
+
+
+def evaluate(act: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
+             episodes: int) -> float:
+    """Mean return of ``episodes`` episodes of ``act`` (observation → action)."""
+    returns = []
+    env = gym.make(env_id)
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + EVAL_SEED_OFFSET + i)
+        total, done = 0.0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(act(obs))
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+    env.close()
+    return float(np.mean(returns))
+
+
+class ProtocolClock:
+    """Evaluates on the protocol's schedule and keeps evaluation time out of training time.
+
+    Call ``maybe_evaluate(frames)`` at every update boundary and ``finish(frames)`` once.
+    """
+
+    def __init__(self, act: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
+                 interval: int, episodes: int):
+        self.act, self.env_id, self.seed = act, env_id, seed
+        self.interval, self.episodes = interval, episodes
+        self.curve: list[tuple[int, float]] = []
+        self.next_eval = 0
+        self.eval_seconds = 0.0
+        self.start = time.perf_counter()
+
+    def evaluate_now(self, frames: int) -> None:
+        start = time.perf_counter()
+        self.curve.append((int(frames), evaluate(self.act, self.env_id, self.seed,
+                                                  self.episodes)))
+        self.eval_seconds += time.perf_counter() - start
+        while self.next_eval <= frames:
+            self.next_eval += self.interval
+
+    def maybe_evaluate(self, frames: int) -> None:
+        if frames >= self.next_eval:
+            self.evaluate_now(frames)
+
+    def finish(self, frames: int) -> float:
+        """Final evaluation (unless one just happened); returns the training seconds."""
+        wall = time.perf_counter() - self.start - self.eval_seconds
+        if not self.curve or self.curve[-1][0] != frames:
+            self.evaluate_now(frames)
+        return wall
+
+
+def package_versions(*names: str) -> dict[str, str]:
+    out = {}
+    for name in names:
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def write_result(path: str, *, library: str, algorithm: str, env: str, seed: int, frames: int,
+                 wall_s: float, curve: list, settings: dict, versions: dict) -> None:
+    returns = [r for _, r in curve]
+    with open(path, "w") as f:
+        json.dump({"library": library, "algorithm": algorithm, "env": env, "seed": seed,
+                   "frames": int(frames), "wall_s": wall_s, "fps": frames / max(wall_s, 1e-9),
+                   "final_eval_return": returns[-1], "best_eval_return": max(returns),
+                   "eval_curve": curve, "settings": settings, "versions": versions},
+                  f, indent=1, default=str)
