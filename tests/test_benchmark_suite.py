@@ -1,0 +1,164 @@
+"""The benchmark suite: a --quick run of this project's side, and the report's arithmetic.
+
+Timings are never asserted; only that the files are written and say what the runs did.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load(name: str, path: str):
+    """Import a benchmarks/ script under a unique name (``run``, ``common`` are generic)."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+suite = _load("benchmark_suite_run", "run.py")
+report = _load("benchmark_suite_report", "report.py")
+collection_ceiling = _load("benchmark_collection_ceiling", "collection_ceiling.py")
+ProtocolClock = _load("benchmark_peers_common", "peers/common.py").ProtocolClock
+
+
+def test_quick_run_of_our_side_writes_jsonl_markdown_png_and_docs(tmp_path):
+    out, docs = tmp_path / "out", tmp_path / "benchmarks.md"
+    docs.write_text(f"# Title\n\nkept above\n\n{report.BEGIN}\nstale numbers 12345\n"
+                    f"{report.END}\n\nkept below\n")
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "run.py"), "--quick", "--frames", "2048",
+         "--envs", "CartPole-v1", "--libraries", "trpo", "--out", str(out), "--docs", str(docs)],
+        cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+
+    runs = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert len(runs) == 1
+    r = runs[0]
+    assert (r["library"], r["env"], r["seed"], r["status"]) == ("trpo", "CartPole-v1", 0, "ok")
+    assert r["ours"] and r["budget"] == 2048 and r["frames"] >= 2048
+    assert r["eval_curve"][0][0] == 0 and r["eval_curve"][-1][0] == r["frames"]
+    assert r["final_eval_return"] == r["eval_curve"][-1][1]
+    assert r["fps"] > 0 and r["wall_s"] > 0
+
+    evals = [json.loads(line) for line in (out / "evals.jsonl").read_text().splitlines()]
+    assert [[e["frames"], e["eval_return"]] for e in evals] == r["eval_curve"]
+    assert {(e["library"], e["env"], e["seed"]) for e in evals} == {("trpo", "CartPole-v1", 0)}
+
+    md = (out / "suite.md").read_text()
+    assert "### CartPole-v1 (threshold 475, budget 2,048 frames)" in md
+    row = next(line for line in md.splitlines() if line.startswith("| torchrl_mirror TRPO |"))
+    assert f"{r['final_eval_return']:,.1f} [" in row
+    if r["eval_curve"][-1][1] < 475:  # 2,048 frames rarely suffice: censored at the budget
+        assert "≥2,048" in row and "(0/1 reach)" in row
+
+    png = out / "curves_CartPole-v1.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
+
+    text = docs.read_text()
+    assert text.startswith("# Title\n\nkept above\n\n") and text.endswith("kept below\n")
+    assert "stale numbers 12345" not in text and text.count(report.BEGIN) == 1
+    assert "| torchrl_mirror TRPO |" in text and "![curves_CartPole-v1](out/curves_" in text
+    assert str(tmp_path) not in text  # no path of this machine in the docs
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["frames"] == 2048 and meta["seeds"] == [0] and meta["libraries"] == ["trpo"]
+    assert meta["machine"]["cores"] >= 1 and meta["versions"]["torchrl"] != "not installed"
+
+
+def _run(label, ours, seed, curve, fps=1000.0, budget=20_000, env="CartPole-v1"):
+    return {"label": label, "ours": ours, "env": env, "seed": seed, "budget": budget,
+            "status": "ok", "eval_curve": curve, "wall_s": curve[-1][0] / fps, "fps": fps}
+
+
+def test_aggregate_counts_runs_that_never_get_there_as_the_budget():
+    runs = [_run("a", True, 0, [[0, 10], [5000, 480], [10000, 500]]),
+            _run("a", True, 1, [[0, 10], [5000, 480], [10000, 400]]),
+            _run("a", True, 2, [[0, 10], [5000, 10], [10000, 10]])]
+    st = report.aggregate(runs)
+    assert st["first"]["reached"] == 2 and st["stable"]["reached"] == 1
+    assert st["first"]["median"] == 5000  # 5000, 5000, budget
+    assert st["stable"]["median"] == 20_000  # 5000, budget, budget
+    assert st["final"]["median"] == 400 and st["best"]["median"] == 480
+
+
+def test_ratio_table_divides_ours_by_each_peer():
+    runs = [_run("ours", True, s, [[0, 0], [5000, 500], [10000, 500]], fps=3000) for s in range(3)]
+    runs += [_run("peer", False, s, [[0, 0], [10000, 500], [20000, 500]], fps=1000)
+             for s in range(3)]
+    md = report.tables(runs)
+    assert "| ours | peer | 0.50 | 0.50 | 0.17 | 3.00 |" in md  # wall: (1e4/3e3)/(2e4/1e3)
+
+
+def test_curves_median_uses_the_latest_evaluation():
+    assert report._value_at([[0, 1.0], [5000, 2.0], [10000, 3.0]], 7000) == 2.0
+    assert report._value_at([[0, 1.0], [5000, 2.0]], 0) == 1.0
+
+
+def test_update_docs_replaces_between_markers_or_appends(tmp_path):
+    docs = tmp_path / "d.md"
+    docs.write_text("intro\n")
+    report.update_docs(docs, "first\n")
+    report.update_docs(docs, "second\n")
+    text = docs.read_text()
+    assert text.startswith("intro\n") and "second" in text and "first" not in text
+    assert text.count(report.BEGIN) == text.count(report.END) == 1
+
+
+def test_missing_recipe_is_skipped_with_a_message(tmp_path, monkeypatch):
+    monkeypatch.setitem(suite.OURS, "future", suite.Recipe("torchrl_mirror FUTURE",
+                                                           "recipes/future/train.py",
+                                                           suite.CLASSIC))
+    args = suite.parse_args(["--libraries", "trpo,future", "--quick", "--out", str(tmp_path)])
+    ok, skipped = suite.available(args)
+    assert ok == ["trpo"]
+    assert skipped == ["torchrl_mirror FUTURE: recipes/future/train.py does not exist yet"]
+    assert set(suite.OURS) >= {"trpo", "reps", "a3c"}
+
+
+def test_peer_interpreters_and_the_public_command():
+    args = suite.parse_args(["--peer-python", "/x/py", "--peer-python", "tianshou-trpo=/y/py"])
+    assert suite.peer_python(args, "sb3-trpo") == "/x/py"
+    assert suite.peer_python(args, "tianshou-trpo") == "/y/py"
+    assert args.seeds == [0, 1, 2, 3, 4] and args.frames == suite.FRAMES
+    with pytest.raises(SystemExit):
+        suite.parse_args(["--peer-python", "nope=/y/py"])
+    with pytest.raises(SystemExit):
+        suite.parse_args(["--libraries", "trpo,nope"])
+    cmd = suite.public_command(["--quick", "--peer-python", "/x/py", "--peer-python",
+                                "tianshou-trpo=/y/py", "--out", "/tmp/o"])
+    assert "/x/py" not in cmd and "/y/py" not in cmd and "/tmp/o" not in cmd
+    assert "--peer-python '<peer python>'" in cmd and "tianshou-trpo=<peer python>" in cmd
+
+
+def test_peer_clock_evaluates_on_the_protocols_schedule():
+    calls = []
+    clock = ProtocolClock(lambda obs: 0, "CartPole-v1", 0, interval=5000, episodes=1)
+    clock.act = lambda obs: calls.append(1) or 0  # always push left: a short episode
+    for frames in (0, 2048, 4096, 6144, 8192, 10240):
+        clock.maybe_evaluate(frames)
+    clock.finish(12288)
+    assert [f for f, _ in clock.curve] == [0, 6144, 10240, 12288]
+    assert all(8 <= r <= 12 for _, r in clock.curve)  # CartPole falls in ~10 steps
+    assert clock.eval_seconds > 0 and calls
+
+
+def test_collection_ceiling_reports_ratios(tmp_path):
+    rows = collection_ceiling.main(["--envs", "CartPole-v1", "--raw-steps", "800",
+                                    "--batches", "1", "--repeats", "1", "--out", str(tmp_path)])
+    (row,) = rows
+    assert row["target"] == 0.30 and row["num_envs"] >= 1
+    assert row["ratio"] == pytest.approx(row["pipeline_frames_per_s"] / row["raw_steps_per_s"])
+    assert row["met"] == (row["ratio"] >= 0.30)
+    saved = json.loads((tmp_path / "collection_ceiling.json").read_text())
+    assert saved[0]["env"] == "CartPole-v1"
+    assert "| CartPole-v1 (`recipes/trpo/config.yaml`)" in (
+        tmp_path / "collection_ceiling.md").read_text()
