@@ -17,9 +17,10 @@ CartPole-v1, ``config_atari.yaml`` for ALE/Breakout-v5: ``env.num_envs`` copies,
   which separates the env side's cost from the policy's.
 
 The ratio pipeline ÷ raw is reported against the targets (≥ 30% on CartPole-v1, ≥ 70% on
-Breakout). Each figure is the median over ``--repeats``; the first batch of each
-collector is a warm-up and not timed. Writes collection_ceiling.{json,md} into --out
-(default benchmarks/results). Reported, never asserted.
+Breakout). Each figure is the median over ``--repeats``, the three measured in turn within
+each repeat; the first batch of each collector is a warm-up and not timed. About 2 minutes
+(30 s with --quick). Writes collection_ceiling.{json,md} into --out (default
+benchmarks/results). Reported, never asserted.
 """
 
 from __future__ import annotations
@@ -97,9 +98,11 @@ def pipeline_frames_per_s(cfg, batches: int, with_policy: bool, seed: int = 0) -
 def measure(env_id: str, raw_steps: int, batches: int, repeats: int) -> dict:
     name, target = CASES[env_id]
     cfg = recipe_config(name)
-    raw = [raw_steps_per_s(env_id, cfg.env.num_envs, raw_steps, seed=r) for r in range(repeats)]
-    pipe = [pipeline_frames_per_s(cfg, batches, True, seed=r) for r in range(repeats)]
-    rand = [pipeline_frames_per_s(cfg, batches, False, seed=r) for r in range(repeats)]
+    raw, pipe, rand = [], [], []
+    for r in range(repeats):  # interleaved, so drift in the machine's load hits all three
+        raw.append(raw_steps_per_s(env_id, cfg.env.num_envs, raw_steps, seed=r))
+        pipe.append(pipeline_frames_per_s(cfg, batches, True, seed=r))
+        rand.append(pipeline_frames_per_s(cfg, batches, False, seed=r))
     raw_m, pipe_m, rand_m = (statistics.median(x) for x in (raw, pipe, rand))
     return {"env": env_id, "config": f"recipes/trpo/{name}.yaml",
             "num_envs": cfg.env.num_envs, "frames_per_batch": cfg.collector.frames_per_batch,
