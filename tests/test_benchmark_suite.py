@@ -162,3 +162,64 @@ def test_collection_ceiling_reports_ratios(tmp_path):
     assert saved[0]["env"] == "CartPole-v1"
     assert "| CartPole-v1 (`recipes/trpo/config.yaml`)" in (
         tmp_path / "collection_ceiling.md").read_text()
+
+
+FAKE_RECIPE = '''
+import json, sys
+from pathlib import Path
+args = dict(a.split("=", 1) for a in sys.argv[1:] if "=" in a)
+if Path(sys.argv[0]).parent.name == "fail":
+    sys.exit("error: model.hidden: broken on purpose")
+frames = int(args["collector.total_frames"])
+run = Path(args["hydra.run.dir"])
+run.mkdir(parents=True)
+curve = [[0, 10.0], [frames // 2, 480.0], [frames, 500.0]]
+(run / "summary.json").write_text(json.dumps({
+    "algorithm": "fake", "env": "CartPole-v1", "frames": frames, "wall_s": frames / 2000,
+    "fps": 2000.0, "final_eval_return": 500.0, "best_eval_return": 500.0,
+    "eval_curve": curve}))
+'''
+
+FAKE_PEER = '''
+import argparse, json
+p = argparse.ArgumentParser()
+for k in ("--env", "--seed", "--frames", "--interval", "--episodes", "--out"):
+    p.add_argument(k)
+a = p.parse_args()
+f = int(a.frames)
+json.dump({"library": "fake peer", "algorithm": "fake", "env": a.env, "seed": int(a.seed),
+           "frames": f, "wall_s": f / 1000, "fps": 1000.0, "final_eval_return": 500.0,
+           "best_eval_return": 500.0, "eval_curve": [[0, 10.0], [f, 500.0]],
+           "versions": {"fakelib": "1.0"}}, open(a.out, "w"))
+'''
+
+
+def test_suite_records_failures_and_divides_ours_by_the_peer(tmp_path, monkeypatch):
+    for name, text in (("good/train.py", FAKE_RECIPE), ("fail/train.py", FAKE_RECIPE),
+                       ("peer.py", FAKE_PEER)):
+        (tmp_path / name).parent.mkdir(exist_ok=True)
+        (tmp_path / name).write_text(text)
+    for folder in ("good", "fail"):
+        (tmp_path / folder / "config.yaml").write_text("seed: 0\n")
+    monkeypatch.setitem(suite.OURS, "good", suite.Recipe("ours good", str(tmp_path / "good"
+                                                                          / "train.py"),
+                                                         suite.CLASSIC))
+    monkeypatch.setitem(suite.OURS, "fail", suite.Recipe("ours fail", str(tmp_path / "fail"
+                                                                          / "train.py"),
+                                                         suite.CLASSIC))
+    monkeypatch.setitem(suite.PEERS, "fake", suite.Peer("fake peer", str(tmp_path / "peer.py"),
+                                                        "json"))
+    out = tmp_path / "out"
+    meta = suite.main(["--envs", "CartPole-v1", "--libraries", "good,fail,fake", "--seeds", "2",
+                       "--frames", "10000", "--out", str(out), "--no-docs"])
+    runs = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    # interleaved, library order rotated by the seed
+    assert [(r["seed"], r["library"]) for r in runs] == [
+        (0, "good"), (0, "fail"), (0, "fake"), (1, "fail"), (1, "fake"), (1, "good")]
+    assert {r["status"] for r in runs if r["library"] == "fail"} == {"failed (exit 1)"}
+    assert meta["peer_versions"] == {"fake peer": {"fakelib": "1.0"}}
+    md = (out / "suite.md").read_text()
+    assert "ours fail on CartPole-v1, seed 0: failed (exit 1): error: model.hidden: broken" in md
+    # ours: first 5,000, stable 5,000, wall 5 s, 2,000 frames/s; peer: 10,000, 10,000, 10 s, 1,000
+    assert "| ours good | fake peer | 0.50 | 0.50 | 0.50 | 2.00 |" in md
+    assert "| ours fail |" not in md
