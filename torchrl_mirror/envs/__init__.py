@@ -1,7 +1,9 @@
 """TorchRL environments built by torchrl_mirror."""
 
+from torchrl_mirror.envs.finite_ids import is_finite, parse_finite_id
 from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
 from torchrl_mirror.envs.gym import check_env_id, is_atari, make_env
 from torchrl_mirror.envs.vine import VineSampler
 
-__all__ = ["FiniteMDPEnv", "make_env", "is_atari", "check_env_id", "VineSampler"]
+__all__ = ["FiniteMDPEnv", "make_env", "is_atari", "check_env_id", "VineSampler", "is_finite",
+           "parse_finite_id"]

@@ -7,6 +7,10 @@ keeps its real next observation. (``GymEnv(id, num_envs=N)`` builds an AsyncVect
 with NEXT_STEP autoreset, whose done transitions carry a zero next observation and one
 fake zero-reward step per episode; ``tests/recipes/test_envs.py`` checks we avoid it.)
 
+Ids ``finite/RiverSwim-6`` and ``finite/Garnet-20-4-3-s0`` build a
+:class:`~torchrl_mirror.envs.FiniteMDPEnv` (continuing, one-hot observations), whose
+exact model lets a recipe report the exact average reward of its policy.
+
 Atari uses TorchRL's transforms, as the seed describes (§4.2.3): ``ToTensorImage`` →
 ``GrayScale`` → ``Resize(64, 64)`` → ``FlattenObservation``: a 4096-vector in [0, 1].
 
@@ -35,6 +39,9 @@ from torchrl.envs import (
     TransformedEnv,
 )
 
+from torchrl_mirror.envs.finite_ids import is_finite, parse_finite_id
+from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
+
 __all__ = ["make_env", "is_atari", "check_env_id"]
 
 
@@ -43,7 +50,11 @@ def is_atari(env_id: str) -> bool:
 
 
 def check_env_id(env_id: str) -> None:
-    """Raise ``ValueError`` naming ``env_id`` unless gymnasium knows it."""
+    """Raise ``ValueError`` naming ``env_id`` unless gymnasium (or, for ``finite/...``
+    ids, :func:`~torchrl_mirror.envs.finite_ids.parse_finite_id`) knows it."""
+    if is_finite(env_id):
+        parse_finite_id(env_id)
+        return
     if is_atari(env_id):
         import ale_py
 
@@ -85,6 +96,10 @@ def make_env(
     check_env_id(env_id)
     if num_envs < 1:
         raise ValueError(f"env.num_envs must be ≥ 1, got {num_envs}")
+    if is_finite(env_id):  # a known finite MDP: continuing, exact ρ(π) available
+        env = FiniteMDPEnv(parse_finite_id(env_id), batch_size=[num_envs], seed=seed,
+                           device=device)
+        return TransformedEnv(env, Compose(RewardSum(), StepCounter()))
     atari_kwargs = {"frameskip": frame_skip,
                     "repeat_action_probability": repeat_action_probability}
     vector = SyncVectorEnv([_single(env_id, atari_kwargs)] * num_envs,

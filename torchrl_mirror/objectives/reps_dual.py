@@ -13,6 +13,10 @@ by Jensen's inequality the large-batch limit of ĝ is not the exact dual (which 
 ``torchrl_mirror.exact.mirror_descent_step(..., "shannon")``, the more so the larger the
 step 1/η_P. With deterministic transitions the two coincide.
 
+The episodic variant (``form="returns"``) replaces the Bellman error by the return:
+δ̂_i = G_i − V(s_i), with G_i the (discounted) reward-to-go of sample i read from the
+batch (key ``return_to_go``), and V a baseline.
+
 Minimising ĝ over V (a TorchRL value network, e.g. linear in features) and η_P > 0 gives
 the weights w_i ∝ exp(δ̂_i/η_P) of the next state-action distribution; the policy is then
 fitted by weighted maximum likelihood max Σ w_i log π(a_i|s_i) (:meth:`weights`).
@@ -58,6 +62,8 @@ class REPSDualLoss(LossModule):
         learn_temperature: minimise over η_P too (REPS); ``False`` keeps η_P fixed, which
             is the penalised mirror-descent step with step size 1/η_P.
         discount: γ in δ̂; ``1.0`` is the average-reward form.
+        form: ``"bellman"`` (δ̂ from r, V(s'), V(s)) or ``"returns"`` (δ̂ = G − V(s),
+            the episodic variant).
 
     Outputs: ``loss_reps_dual`` (ĝ), ``temperature`` (η_P), ``kl`` (realised KL of the
     reweighted batch, to compare with ε), ``ess`` (effective sample size fraction),
@@ -74,11 +80,13 @@ class REPSDualLoss(LossModule):
             value: V's output key. Default ``"state_value"``.
             reward: read under ``"next"``. Default ``"reward"``.
             terminated: read under ``"next"``; V(s') is dropped where true.
+            return_to_go: G_i, read at the root (``form="returns"``).
         """
 
         value: NestedKey = "state_value"
         reward: NestedKey = "reward"
         terminated: NestedKey = "terminated"
+        return_to_go: NestedKey = "return_to_go"
 
     default_keys = _AcceptedKeys
     tensor_keys: _AcceptedKeys
@@ -91,8 +99,12 @@ class REPSDualLoss(LossModule):
         initial_temperature: float = 1.0,
         learn_temperature: bool = True,
         discount: float = 1.0,
+        form: str = "bellman",
     ) -> None:
         super().__init__()
+        if form not in ("bellman", "returns"):
+            raise ValueError(f"form must be 'bellman' or 'returns', got {form!r}")
+        self.form = form
         check_positive("epsilon", epsilon)
         check_positive("initial_temperature", initial_temperature)
         if not 0.0 < discount <= 1.0:
@@ -114,6 +126,8 @@ class REPSDualLoss(LossModule):
     @property
     def in_keys(self) -> list[NestedKey]:
         keys = list(self.value_network.in_keys)
+        if self.form == "returns":
+            return [*keys, self.tensor_keys.return_to_go]
         return [*keys, *[("next", k) for k in keys], ("next", self.tensor_keys.reward)]
 
     @property
@@ -131,7 +145,18 @@ class REPSDualLoss(LossModule):
         return self.value_network(inputs).get(self.tensor_keys.value).reshape(-1)
 
     def bellman_error(self, tensordict: TensorDictBase) -> torch.Tensor:
-        """δ̂_i = r_i + γ V(s'_i) − V(s_i), shape [N], differentiable in V."""
+        """δ̂_i = r_i + γ V(s'_i) − V(s_i) (``form="returns"``: G_i − V(s_i)), shape [N],
+        differentiable in V."""
+        if self.form == "returns":
+            returns = tensordict.get(self.tensor_keys.return_to_go, None)
+            if returns is None:
+                raise KeyError("REPSDualLoss(form='returns'): the batch has no "
+                               f"{self.tensor_keys.return_to_go!r}")
+            value = self._value(tensordict)
+            delta = returns.reshape(-1).to(value.dtype) - value
+            if not torch.isfinite(delta).all():
+                raise ValueError("REPSDualLoss: non-finite returns or values")
+            return delta
         nxt = tensordict.get("next", None)
         if nxt is None or nxt.get(self.tensor_keys.reward, None) is None:
             raise KeyError(f"REPSDualLoss: the batch has no ('next', {self.tensor_keys.reward!r})")
@@ -150,7 +175,14 @@ class REPSDualLoss(LossModule):
         return self._dual(self.bellman_error(tensordict))
 
     def _dual(self, delta: torch.Tensor) -> tuple[torch.Tensor, RepsDualExtras]:
-        return reps_dual(delta, self.temperature.to(delta.dtype), self.epsilon.to(delta.dtype))
+        delta = delta.double()  # float64: the weights exp(δ/η_P) span many decades
+        return reps_dual(delta, self.temperature.double(), self.epsilon.double())
+
+    @torch.no_grad()
+    def set_temperature(self, temperature: float) -> None:
+        """Set η_P (> 0), e.g. to warm-start or project the dual."""
+        check_positive("temperature", temperature)
+        self.log_temperature.copy_(torch.tensor(math.log(temperature)))
 
     @torch.no_grad()
     def weights(self, tensordict: TensorDictBase) -> torch.Tensor:

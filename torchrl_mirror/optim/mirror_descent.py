@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import copy
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
@@ -214,16 +215,105 @@ class ClosedForm:
         dual_iterations: L-BFGS iterations on the dual.
         fit_lr: learning rate of the Adam fit of the policy.
         fit_steps: gradient steps of the weighted maximum-likelihood fit.
+        initial_temperature: ``"auto"`` starts each dual solve from η_P = std(δ̂)/√(2ε)
+            (the small-ε solution, so rewards scaled by 1e6 start at the right scale);
+            ``"warm"`` starts from the last η_P.
+        kl_tolerance: if the solved dual's realised KL exceeds ε·(1 + kl_tolerance), η_P
+            is raised by bisection (V fixed) until it does not: the bound always holds.
+        min_ess: warn (``RuntimeWarning``) when the weights' effective sample size falls
+            below this fraction of the batch (one sample dominating the fit).
     """
 
     dual_iterations: int = 100
     fit_lr: float = 1e-2
     fit_steps: int = 200
+    initial_temperature: str = "auto"
+    kl_tolerance: float = 0.05
+    min_ess: float = 0.01
 
     def __post_init__(self) -> None:
         check_positive("dual_iterations", self.dual_iterations)
         check_positive("fit_lr", self.fit_lr)
         check_positive("fit_steps", self.fit_steps)
+        if self.initial_temperature not in ("auto", "warm"):
+            raise ValueError(
+                f"initial_temperature must be 'auto' or 'warm', got {self.initial_temperature!r}"
+            )
+        if not self.kl_tolerance >= 0:
+            raise ValueError(f"kl_tolerance must be ≥ 0, got {self.kl_tolerance}")
+        if not 0 <= self.min_ess <= 1:
+            raise ValueError(f"min_ess must be in [0, 1], got {self.min_ess}")
+
+
+def _solve_reps_dual(dual: REPSDualLoss, batch, config: ClosedForm) -> dict:
+    """Minimise ĝ over (V, η_P) with L-BFGS; keep the KL bound; never leave NaN behind."""
+    learn_temperature = isinstance(dual.log_temperature, torch.nn.Parameter)
+    epsilon = float(dual.epsilon)
+    if learn_temperature and config.initial_temperature == "auto":
+        with torch.no_grad():
+            spread = dual.bellman_error(batch).double().std().item()
+        if math.isfinite(spread) and spread > 0:
+            dual.set_temperature(spread / math.sqrt(2 * epsilon))
+    dual_params = [p for p in dual.parameters() if p.requires_grad]
+    saved = [p.detach().clone() for p in dual_params]
+    lbfgs = torch.optim.LBFGS(
+        dual_params, lr=1.0, max_iter=config.dual_iterations,
+        line_search_fn="strong_wolfe", tolerance_grad=1e-10, tolerance_change=1e-12,
+    )
+
+    def closure():
+        lbfgs.zero_grad()
+        value = dual(batch)["loss_reps_dual"]
+        value.backward()
+        return value
+
+    restored = False
+    try:
+        lbfgs.step(closure)
+        with torch.no_grad():
+            value, extras = dual.dual(batch)
+        finite = math.isfinite(value.item()) and all(torch.isfinite(p).all() for p in dual_params)
+    except ValueError:  # non-finite Bellman errors along the line search
+        finite = False
+    if not finite:  # back to the start; only the temperature is then solved (bisection)
+        with torch.no_grad():
+            for p, s in zip(dual_params, saved, strict=True):
+                p.copy_(s)
+        restored = True
+    projected = False
+    if learn_temperature:
+        with torch.no_grad():
+            _, extras = dual.dual(batch)
+            if restored or not extras.kl.item() <= epsilon * (1 + config.kl_tolerance):
+                projected = True
+                _bisect_temperature(dual, batch, epsilon)
+    with torch.no_grad():
+        value, extras = dual.dual(batch)
+    return {"value": value, "extras": extras, "projected": projected, "restored": restored}
+
+
+@torch.no_grad()
+def _bisect_temperature(dual: REPSDualLoss, batch, epsilon: float) -> None:
+    """Smallest η_P (to a relative 1e-6) whose realised KL is ≤ ε: KL decreases in η_P."""
+    delta = dual.bellman_error(batch).double()
+    n = delta.numel()
+
+    def kl_at(log_t: float) -> float:
+        w = torch.softmax(delta / math.exp(log_t), 0)
+        return float((w * torch.log(w * n).where(w > 0, torch.zeros_like(w))).sum())
+
+    spread = max(float(delta.abs().max()), 1e-12)
+    hi = math.log(spread) + 10.0  # KL(hi) ≈ 0
+    lo = hi
+    while kl_at(lo) <= epsilon and lo > hi - 200:
+        lo -= 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if kl_at(mid) <= epsilon:
+            hi = mid
+        else:
+            lo = mid
+    dual.set_temperature(math.exp(hi))
 
 
 class MirrorDescent:
@@ -323,25 +413,19 @@ class MirrorDescent:
         )
 
     def _closed_form_step(self, batch: TensorDictBase) -> TensorDict:
-        dual = self.dual
-        dual_params = [p for p in dual.parameters() if p.requires_grad]
-        lbfgs = torch.optim.LBFGS(
-            dual_params, lr=1.0, max_iter=self.config.dual_iterations,
-            line_search_fn="strong_wolfe", tolerance_grad=1e-10, tolerance_change=1e-12,
-        )
-
-        def closure():
-            lbfgs.zero_grad()
-            value = dual(batch)["loss_reps_dual"]
-            value.backward()
-            return value
-
-        lbfgs.step(closure)
-        with torch.no_grad():
-            dual_value, extras = dual.dual(batch)
-        weights = extras.weights.to(torch.float32)
-        action = batch.reshape(-1).get(self.surrogate.tensor_keys.action)
         flat = batch.reshape(-1)
+        solved = _solve_reps_dual(self.dual, flat, self.config)
+        extras = solved["extras"]
+        ess = extras.ess.item()
+        if ess < self.config.min_ess:
+            warnings.warn(
+                f"REPS: effective sample size {ess * flat.numel():.1f} of {flat.numel()} "
+                f"samples ({ess:.2%} < min_ess={self.config.min_ess:.2%}): a few samples "
+                "dominate the weights; lower epsilon or collect more frames per batch",
+                RuntimeWarning, stacklevel=3,
+            )
+        weights = extras.weights
+        action = flat.get(self.surrogate.tensor_keys.action)
         nll = torch.tensor(float("nan"))
         for _ in range(self.config.fit_steps):
             dist = self.surrogate.current_dist(flat)
@@ -352,11 +436,13 @@ class MirrorDescent:
             self.optimizer.step()
         return TensorDict(
             {
-                "dual": dual_value.detach(),
-                "temperature": dual.temperature.detach(),
+                "dual": solved["value"].detach(),
+                "temperature": self.dual.temperature.detach(),
                 "kl": extras.kl,
                 "ess": extras.ess,
                 "weighted_nll": nll.detach(),
+                "projected": torch.tensor(solved["projected"]),
+                "restored": torch.tensor(solved["restored"]),
             },
             batch_size=[],
         )

@@ -2,10 +2,12 @@
 atomic checkpoints, deterministic evaluation, summaries and learning curves."""
 
 from torchrl_mirror.training.checkpoint import load_checkpoint, save_checkpoint
+from torchrl_mirror.training.checks import check_common, resolve_device
 from torchrl_mirror.training.cli import ConfigError, check, run_recipe
 from torchrl_mirror.training.evaluation import evaluate_policy
 from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve, frames_to_threshold
+from torchrl_mirror.training.tracker import LOGGER_BACKENDS, Tracker
 
 __all__ = [
     "ConfigError",
@@ -17,4 +19,8 @@ __all__ = [
     "evaluate_policy",
     "EvalCurve",
     "frames_to_threshold",
+    "Tracker",
+    "LOGGER_BACKENDS",
+    "check_common",
+    "resolve_device",
 ]

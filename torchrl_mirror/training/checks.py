@@ -1,0 +1,58 @@
+"""Config checks every recipe shares: device, threads, env, collector budget,
+evaluation, logger, checkpoints. Each failure names its setting (see
+:func:`~torchrl_mirror.training.check`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig
+
+from torchrl_mirror.envs import check_env_id
+from torchrl_mirror.training.cli import ConfigError, check
+from torchrl_mirror.training.tracker import LOGGER_BACKENDS
+
+__all__ = ["check_common", "resolve_device"]
+
+
+def resolve_device(name: str) -> torch.device:
+    """``auto``: CUDA when present, else CPU; ``cpu`` / ``cuda`` as given."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batch") -> None:
+    """Check ``device``, ``threads``, ``env``, the frame budget, ``eval``, ``logger`` and
+    ``checkpoint``; ``batch_key`` names the per-iteration frame count (or ``None``)."""
+    check(cfg.device in ("auto", "cpu", "cuda"), "device",
+          f"auto, cpu or cuda, got {cfg.device!r}")
+    check(cfg.device != "cuda" or torch.cuda.is_available(), "device", "cuda is not available")
+    check(isinstance(cfg.threads, int) and cfg.threads >= 1, "threads", "must be an integer ≥ 1")
+    try:
+        check_env_id(cfg.env.id)
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
+    check(isinstance(cfg.env.num_envs, int) and cfg.env.num_envs >= 1, "env.num_envs",
+          f"must be an integer ≥ 1, got {cfg.env.num_envs}")
+    if batch_key is not None:
+        fpb = cfg.collector.frames_per_batch
+        check(isinstance(fpb, int) and fpb >= cfg.env.num_envs and fpb % cfg.env.num_envs == 0,
+              batch_key,
+              f"must be a positive multiple of env.num_envs={cfg.env.num_envs}, got {fpb}")
+        check(cfg.collector.total_frames >= fpb, "collector.total_frames",
+              f"must be ≥ {batch_key}={fpb}, got {cfg.collector.total_frames}")
+    check(cfg.eval.interval_frames > 0 and cfg.eval.episodes >= 1 and cfg.eval.max_steps >= 1,
+          "eval", "interval_frames, episodes and max_steps must be positive")
+    check(cfg.logger.backend in LOGGER_BACKENDS, "logger.backend",
+          f"csv, tensorboard or none, got {cfg.logger.backend!r}")
+    if cfg.logger.backend == "tensorboard":
+        import importlib.util
+
+        check(importlib.util.find_spec("tensorboard") is not None, "logger.backend",
+              "tensorboard is not installed (pip install 'torchrl-mirror[tensorboard]')")
+    check(cfg.checkpoint.interval >= 0, "checkpoint.interval", "must be ≥ 0")
+    if cfg.checkpoint.resume is not None:
+        check(Path(cfg.checkpoint.resume).exists(), "checkpoint.resume",
+              f"no such file or folder {cfg.checkpoint.resume!r}")

@@ -1,0 +1,159 @@
+r"""One run's bookkeeping, the same in every recipe: frames, tqdm progress, the TorchRL
+logger, periodic evaluation (excluded from training time), summary.json and the
+learning-curve PNG.
+
+The protocol (shared across recipes and benchmarks): evaluate at frame 0 and whenever
+``eval_interval`` more frames have been collected, at update boundaries, and once more at
+the end; ``wall_s`` and ``fps`` count training time only.
+
+Example:
+    >>> import tempfile
+    >>> from torchrl_mirror.training import RunFolder
+    >>> run = RunFolder(tempfile.mkdtemp())
+    >>> tracker = Tracker(run, algorithm="demo", env_id="none", total_frames=20,
+    ...                   evaluate=lambda: 1.0, eval_interval=10, logger_backend="none",
+    ...                   progress=False)
+    >>> tracker.start()
+    >>> for _ in range(4):
+    ...     _ = tracker.update(5)
+    >>> summary = tracker.finish()
+    >>> [frame for frame, _ in summary["eval_curve"]], summary["frames"]
+    ([0, 10, 20], 20)
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+
+import tqdm
+from torchrl.record.loggers import get_logger
+
+from torchrl_mirror.training.run_folder import RunFolder
+from torchrl_mirror.training.summary import EvalCurve
+
+__all__ = ["Tracker", "LOGGER_BACKENDS"]
+
+LOGGER_BACKENDS = ("csv", "tensorboard", "none")
+
+
+class Tracker:
+    """Frames, progress bar, logger, evaluation curve and training time of one run.
+
+    Args:
+        run: the run folder (the logger writes under it).
+        algorithm: name recorded in summary.json and the logger's experiment name.
+        env_id: recorded in summary.json.
+        total_frames: the progress bar's total.
+        evaluate: returns the mean evaluation return of the current policy.
+        eval_interval: frames between evaluations.
+        logger_backend: ``csv``, ``tensorboard`` or ``none``.
+        frames: frames already done (resume).
+        curve: evaluation curve so far (resume).
+        progress: show a tqdm bar.
+    """
+
+    def __init__(
+        self,
+        run: RunFolder,
+        *,
+        algorithm: str,
+        env_id: str,
+        total_frames: int,
+        evaluate: Callable[[], float],
+        eval_interval: int,
+        logger_backend: str = "csv",
+        frames: int = 0,
+        curve: EvalCurve | None = None,
+        progress: bool = True,
+    ) -> None:
+        if logger_backend not in LOGGER_BACKENDS:
+            raise ValueError(f"logger.backend: one of {LOGGER_BACKENDS}, got {logger_backend!r}")
+        self.run, self.algorithm, self.env_id = run, algorithm, env_id
+        self.total_frames, self.frames, self.start_frames = total_frames, frames, frames
+        self.curve = curve if curve is not None else EvalCurve()
+        self._evaluate, self.eval_interval = evaluate, eval_interval
+        self.logger = None
+        if logger_backend != "none":
+            self.logger = get_logger(logger_backend, logger_name=str(run.path),
+                                     experiment_name=algorithm.split(" ")[0])
+        self.progress = tqdm.tqdm(total=total_frames, initial=frames, unit="frames",
+                                  disable=not progress)
+        self.train_seconds = 0.0
+        self._clock: float | None = None
+        self._next_eval = (frames // eval_interval + 1) * eval_interval
+        self._last_eval_frames: int | None = None
+
+    def start(self) -> None:
+        """Evaluate at the first frame (unless resumed with a curve) and start the clock."""
+        if not self.curve.points:
+            self.evaluate()
+        self._clock = time.perf_counter()
+
+    def _pause(self) -> None:
+        if self._clock is not None:
+            self.train_seconds += time.perf_counter() - self._clock
+            self._clock = None
+
+    def _resume(self) -> None:
+        self._clock = time.perf_counter()
+
+    def evaluate(self) -> float:
+        """Evaluate now (time excluded from training) and record it on the curve."""
+        running = self._clock is not None
+        self._pause()
+        mean_return = float(self._evaluate())
+        self.curve.add(self.frames, mean_return)
+        self._last_eval_frames = self.frames
+        self.log({"return": mean_return}, prefix="eval")
+        if running:
+            self._resume()
+        return mean_return
+
+    def update(self, new_frames: int, **postfix: float) -> bool:
+        """Count ``new_frames``; evaluate if due. Returns whether it evaluated."""
+        self.frames += int(new_frames)
+        self.progress.update(int(new_frames))
+        if postfix:
+            self.progress.set_postfix({k: f"{v:.4g}" for k, v in postfix.items()})
+        if self.frames >= self._next_eval:
+            self.evaluate()
+            while self._next_eval <= self.frames:
+                self._next_eval += self.eval_interval
+            return True
+        return False
+
+    def log(self, metrics: Mapping[str, float], prefix: str = "train") -> None:
+        """Scalars to the logger at the current frame count."""
+        if self.logger is None:
+            return
+        for key, value in metrics.items():
+            self.logger.log_scalar(f"{prefix}/{key}", float(value), step=self.frames)
+
+    @property
+    def fps(self) -> float:
+        return (self.frames - self.start_frames) / max(self.train_seconds, 1e-9)
+
+    def finish(self, title: str | None = None, **extra) -> dict:
+        """Stop the clock, evaluate at the last frame if not done, write summary.json
+        (``extra`` keys added) and learning_curve.png; return the summary."""
+        self._pause()
+        self.progress.close()
+        if self._last_eval_frames != self.frames:
+            self.evaluate()
+            self._pause()
+        summary = {
+            "algorithm": self.algorithm,
+            "env": self.env_id,
+            "frames": self.frames,
+            "wall_s": self.train_seconds,
+            "fps": self.fps,
+            "final_eval_return": self.curve.final,
+            "best_eval_return": self.curve.best,
+            "eval_curve": self.curve.points,
+            **extra,
+        }
+        self.run.write_json("summary.json", summary)
+        self.curve.plot(self.run.path / "learning_curve.png",
+                        title or f"{self.algorithm} on {self.env_id}")
+        return summary
