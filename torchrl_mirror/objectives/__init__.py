@@ -18,6 +18,7 @@ from torchrl_mirror.objectives.conditional_divergence import (
 )
 from torchrl_mirror.objectives.conditional_entropy import ConditionalEntropyLoss
 from torchrl_mirror.objectives.features import (
+    IdentityFeatures,
     PolynomialFeatures,
     RandomFourierFeatures,
     linear_value_network,
@@ -34,6 +35,7 @@ __all__ = [
     "ShannonEntropyLoss",
     "SurrogateLoss",
     "CriticLoss",
+    "IdentityFeatures",
     "PolynomialFeatures",
     "RandomFourierFeatures",
     "linear_value_network",

@@ -21,7 +21,29 @@ import torch
 from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 
-__all__ = ["PolynomialFeatures", "RandomFourierFeatures", "linear_value_network"]
+__all__ = [
+    "IdentityFeatures",
+    "PolynomialFeatures",
+    "RandomFourierFeatures",
+    "linear_value_network",
+]
+
+
+class IdentityFeatures(torch.nn.Module):
+    """φ(o) = o: with one-hot observations of a finite MDP, V is tabular.
+
+    Args:
+        obs_dim: the observation size d (= number of features).
+    """
+
+    def __init__(self, obs_dim: int) -> None:
+        super().__init__()
+        if obs_dim < 1:
+            raise ValueError(f"obs_dim must be ≥ 1, got {obs_dim}")
+        self.out_features = obs_dim
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        return observation
 
 
 class PolynomialFeatures(torch.nn.Module):

@@ -52,6 +52,15 @@ from torchrl_mirror.objectives.functional import RepsDualExtras, reps_dual
 __all__ = ["REPSDualLoss"]
 
 
+def _group_mean(values: torch.Tensor, groups: torch.Tensor) -> torch.Tensor:
+    """Each entry replaced by the mean of its group (differentiable)."""
+    n_groups = int(groups.max()) + 1
+    sums = torch.zeros(n_groups, dtype=values.dtype, device=values.device)
+    sums = sums.index_add(0, groups, values)
+    counts = torch.bincount(groups, minlength=n_groups).to(values.dtype)
+    return (sums / counts)[groups]
+
+
 class REPSDualLoss(LossModule):
     """The sample REPS dual ĝ(V, η_P) (the D_S step of the unified view).
 
@@ -64,6 +73,12 @@ class REPSDualLoss(LossModule):
         discount: γ in δ̂; ``1.0`` is the average-reward form.
         form: ``"bellman"`` (δ̂ from r, V(s'), V(s)) or ``"returns"`` (δ̂ = G − V(s),
             the episodic variant).
+        next_value: ``"sample"`` (the one sampled s' of each sample) or
+            ``"state_action_mean"``: r + γV(s') averaged over the batch's samples with the
+            same (observation, action), the empirical model's expectation. For discrete
+            observations this removes the Jensen bias described above (the large-batch
+            limit is then the exact REPS step); with continuous observations each group
+            is one sample and it equals ``"sample"``.
 
     Outputs: ``loss_reps_dual`` (ĝ), ``temperature`` (η_P), ``kl`` (realised KL of the
     reweighted batch, to compare with ε), ``ess`` (effective sample size fraction),
@@ -80,12 +95,17 @@ class REPSDualLoss(LossModule):
             value: V's output key. Default ``"state_value"``.
             reward: read under ``"next"``. Default ``"reward"``.
             terminated: read under ``"next"``; V(s') is dropped where true.
+            action: read with ``next_value="state_action_mean"`` to group samples.
+            state_action_group: the groups, if already computed (see
+                :meth:`state_action_groups`).
             return_to_go: G_i, read at the root (``form="returns"``).
         """
 
         value: NestedKey = "state_value"
         reward: NestedKey = "reward"
         terminated: NestedKey = "terminated"
+        action: NestedKey = "action"
+        state_action_group: NestedKey = "state_action_group"
         return_to_go: NestedKey = "return_to_go"
 
     default_keys = _AcceptedKeys
@@ -100,11 +120,17 @@ class REPSDualLoss(LossModule):
         learn_temperature: bool = True,
         discount: float = 1.0,
         form: str = "bellman",
+        next_value: str = "sample",
     ) -> None:
         super().__init__()
         if form not in ("bellman", "returns"):
             raise ValueError(f"form must be 'bellman' or 'returns', got {form!r}")
         self.form = form
+        if next_value not in ("sample", "state_action_mean"):
+            raise ValueError(
+                f"next_value must be 'sample' or 'state_action_mean', got {next_value!r}"
+            )
+        self.next_value = next_value
         check_positive("epsilon", epsilon)
         check_positive("initial_temperature", initial_temperature)
         if not 0.0 < discount <= 1.0:
@@ -112,7 +138,7 @@ class REPSDualLoss(LossModule):
         self.value_network = value_network
         self.discount = float(discount)
         self.register_coeff_buffer("epsilon", float(epsilon))
-        log_t = torch.tensor(math.log(initial_temperature))
+        log_t = torch.tensor(math.log(initial_temperature), dtype=torch.float64)
         if learn_temperature:
             self.log_temperature = torch.nn.Parameter(log_t)
         else:
@@ -142,6 +168,9 @@ class REPSDualLoss(LossModule):
         missing = [k for k in self.value_network.in_keys if k not in inputs.keys(True)]
         if missing:
             raise KeyError(f"REPSDualLoss: the batch has no value input {missing[0]!r}")
+        dtype = next((p.dtype for p in self.value_network.parameters()), None)
+        if dtype is not None:  # a float64 V (precise duals) reads float32 observations
+            inputs = inputs.apply(lambda t: t.to(dtype) if t.is_floating_point() else t)
         return self.value_network(inputs).get(self.tensor_keys.value).reshape(-1)
 
     def bellman_error(self, tensordict: TensorDictBase) -> torch.Tensor:
@@ -165,10 +194,26 @@ class REPSDualLoss(LossModule):
         terminated = nxt.get(self.tensor_keys.terminated, None)
         if terminated is not None:
             next_value = next_value * (~terminated.reshape(-1).bool()).to(next_value.dtype)
-        delta = reward.to(next_value.dtype) + self.discount * next_value - self._value(tensordict)
+        target = reward.to(next_value.dtype) + self.discount * next_value
+        if self.next_value == "state_action_mean":
+            target = _group_mean(target, self.state_action_groups(tensordict))
+        delta = target - self._value(tensordict)
         if not torch.isfinite(delta).all():
             raise ValueError("REPSDualLoss: non-finite Bellman errors (check rewards and V)")
         return delta
+
+    def state_action_groups(self, tensordict: TensorDictBase) -> torch.Tensor:
+        """Index of each sample's (observation, action) among the batch's distinct pairs.
+        Read from the batch's ``state_action_group`` key when present (store it there to
+        compute it once per batch, as ``MirrorDescent`` does)."""
+        cached = tensordict.get(self.tensor_keys.state_action_group, None)
+        if cached is not None:
+            return cached.reshape(-1)
+        columns = [tensordict.get(k) for k in self.value_network.in_keys]
+        columns.append(tensordict.get(self.tensor_keys.action))
+        n = tensordict.numel()
+        rows = torch.cat([c.reshape(n, -1).to(torch.float64) for c in columns], -1)
+        return torch.unique(rows, dim=0, return_inverse=True)[1]
 
     def dual(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, RepsDualExtras]:
         """(ĝ, extras) on the batch."""
@@ -182,7 +227,7 @@ class REPSDualLoss(LossModule):
     def set_temperature(self, temperature: float) -> None:
         """Set η_P (> 0), e.g. to warm-start or project the dual."""
         check_positive("temperature", temperature)
-        self.log_temperature.copy_(torch.tensor(math.log(temperature)))
+        self.log_temperature.copy_(torch.tensor(math.log(temperature), dtype=torch.float64))
 
     @torch.no_grad()
     def weights(self, tensordict: TensorDictBase) -> torch.Tensor:

@@ -209,17 +209,13 @@ class Proximal:
 
 @dataclass
 class ClosedForm:
-    """REPS's step: L-BFGS on the dual ĝ(V, η_P), then weighted maximum likelihood.
+    """REPS's step: minimise the dual ĝ(V, η_P), then fit by weighted maximum likelihood.
 
     Args:
-        dual_iterations: L-BFGS iterations on the dual.
         fit_lr: learning rate of the Adam fit of the policy.
         fit_steps: gradient steps of the weighted maximum-likelihood fit.
-        initial_temperature: ``"auto"`` starts each dual solve from η_P = std(δ̂)/√(2ε)
-            (the small-ε solution, so rewards scaled by 1e6 start at the right scale);
-            ``"warm"`` starts from the last η_P.
-        kl_tolerance: if the solved dual's realised KL exceeds ε·(1 + kl_tolerance), η_P
-            is raised by bisection (V fixed) until it does not: the bound always holds.
+        dual_iterations: L-BFGS iterations on V in each round.
+        dual_rounds: rounds of (η_P by bisection, V by L-BFGS) when η_P is learned.
         min_ess: warn (``RuntimeWarning``) when the weights' effective sample size falls
             below this fraction of the batch (one sample dominating the fit).
     """
@@ -227,39 +223,50 @@ class ClosedForm:
     dual_iterations: int = 100
     fit_lr: float = 1e-2
     fit_steps: int = 200
-    initial_temperature: str = "auto"
-    kl_tolerance: float = 0.05
+    dual_rounds: int = 4
     min_ess: float = 0.01
 
     def __post_init__(self) -> None:
         check_positive("dual_iterations", self.dual_iterations)
         check_positive("fit_lr", self.fit_lr)
         check_positive("fit_steps", self.fit_steps)
-        if self.initial_temperature not in ("auto", "warm"):
-            raise ValueError(
-                f"initial_temperature must be 'auto' or 'warm', got {self.initial_temperature!r}"
-            )
-        if not self.kl_tolerance >= 0:
-            raise ValueError(f"kl_tolerance must be ≥ 0, got {self.kl_tolerance}")
+        check_positive("dual_rounds", self.dual_rounds)
         if not 0 <= self.min_ess <= 1:
             raise ValueError(f"min_ess must be in [0, 1], got {self.min_ess}")
 
 
 def _solve_reps_dual(dual: REPSDualLoss, batch, config: ClosedForm) -> dict:
-    """Minimise ĝ over (V, η_P) with L-BFGS; keep the KL bound; never leave NaN behind."""
+    """Minimise the jointly convex ĝ over (V, η_P): ``dual_rounds`` rounds of block
+    coordinates — η_P by bisection on its optimality condition ∂ĝ/∂η_P = ε − KL(w) = 0
+    (V fixed), then V by L-BFGS (η_P fixed) — as a safe start for a joint L-BFGS, and a
+    last bisection on η_P. The realised KL is therefore ε whenever the batch can reach
+    it, and never NaN: a non-finite L-BFGS result is undone."""
     learn_temperature = isinstance(dual.log_temperature, torch.nn.Parameter)
     epsilon = float(dual.epsilon)
-    if learn_temperature and config.initial_temperature == "auto":
-        with torch.no_grad():
-            spread = dual.bellman_error(batch).double().std().item()
-        if math.isfinite(spread) and spread > 0:
-            dual.set_temperature(spread / math.sqrt(2 * epsilon))
-    dual_params = [p for p in dual.parameters() if p.requires_grad]
-    saved = [p.detach().clone() for p in dual_params]
-    lbfgs = torch.optim.LBFGS(
-        dual_params, lr=1.0, max_iter=config.dual_iterations,
-        line_search_fn="strong_wolfe", tolerance_grad=1e-10, tolerance_change=1e-12,
-    )
+    value_params = [p for p in dual.value_network.parameters() if p.requires_grad]
+    restored = False
+    # rounds of (η_P | V) then (V | η_P): a safe start for the joint solve
+    for _ in range(config.dual_rounds if learn_temperature else 1):
+        if learn_temperature:
+            _bisect_temperature(dual, batch, epsilon)
+        if not value_params or not _lbfgs(dual, batch, value_params, config.dual_iterations):
+            restored = bool(value_params)
+            break
+    if learn_temperature and value_params and not restored:  # then (V, η_P) jointly
+        restored = not _lbfgs(dual, batch, [*value_params, dual.log_temperature],
+                              config.dual_iterations)
+    if learn_temperature:
+        _bisect_temperature(dual, batch, epsilon)
+    with torch.no_grad():
+        value, extras = dual.dual(batch)
+    return {"value": value, "extras": extras, "restored": restored}
+
+
+def _lbfgs(dual: REPSDualLoss, batch, params: list, iterations: int) -> bool:
+    """L-BFGS on ĝ over ``params``; a non-finite result is undone (returns False)."""
+    saved = [p.detach().clone() for p in params]
+    lbfgs = torch.optim.LBFGS(params, lr=1.0, max_iter=iterations, line_search_fn="strong_wolfe",
+                              tolerance_grad=1e-10, tolerance_change=1e-12)
 
     def closure():
         lbfgs.zero_grad()
@@ -267,53 +274,45 @@ def _solve_reps_dual(dual: REPSDualLoss, batch, config: ClosedForm) -> dict:
         value.backward()
         return value
 
-    restored = False
     try:
         lbfgs.step(closure)
         with torch.no_grad():
-            value, extras = dual.dual(batch)
-        finite = math.isfinite(value.item()) and all(torch.isfinite(p).all() for p in dual_params)
+            finite = math.isfinite(dual.dual(batch)[0].item())
     except ValueError:  # non-finite Bellman errors along the line search
         finite = False
-    if not finite:  # back to the start; only the temperature is then solved (bisection)
+    if not finite:
         with torch.no_grad():
-            for p, s in zip(dual_params, saved, strict=True):
+            for p, s in zip(params, saved, strict=True):
                 p.copy_(s)
-        restored = True
-    projected = False
-    if learn_temperature:
-        with torch.no_grad():
-            _, extras = dual.dual(batch)
-            if restored or not extras.kl.item() <= epsilon * (1 + config.kl_tolerance):
-                projected = True
-                _bisect_temperature(dual, batch, epsilon)
-    with torch.no_grad():
-        value, extras = dual.dual(batch)
-    return {"value": value, "extras": extras, "projected": projected, "restored": restored}
+    return finite
 
 
 @torch.no_grad()
 def _bisect_temperature(dual: REPSDualLoss, batch, epsilon: float) -> None:
-    """Smallest η_P (to a relative 1e-6) whose realised KL is ≤ ε: KL decreases in η_P."""
+    """The η_P with realised KL(w_η‖uniform) = ε (V fixed), to a relative 1e-9; KL falls
+    monotonically in η_P. If no η_P reaches ε (ties, or ε ≥ the largest KL the batch
+    allows) the smallest η_P of the search, 1e-12 of the spread of δ̂, is kept."""
     delta = dual.bellman_error(batch).double()
     n = delta.numel()
+    spread = float(delta.max() - delta.min())
+    if not spread > 0:  # every weight is 1/N whatever η_P
+        return
 
     def kl_at(log_t: float) -> float:
         w = torch.softmax(delta / math.exp(log_t), 0)
         return float((w * torch.log(w * n).where(w > 0, torch.zeros_like(w))).sum())
 
-    spread = max(float(delta.abs().max()), 1e-12)
-    hi = math.log(spread) + 10.0  # KL(hi) ≈ 0
-    lo = hi
-    while kl_at(lo) <= epsilon and lo > hi - 200:
-        lo -= 2.0
-    for _ in range(60):
+    lo, hi = math.log(spread) - 28.0, math.log(spread) + 12.0  # KL(hi) ≈ 0
+    if kl_at(lo) <= epsilon:
+        dual.set_temperature(math.exp(lo))
+        return
+    for _ in range(64):
         mid = 0.5 * (lo + hi)
         if kl_at(mid) <= epsilon:
             hi = mid
         else:
             lo = mid
-    dual.set_temperature(math.exp(hi))
+    dual.set_temperature(math.exp(hi))  # the side where KL ≤ ε
 
 
 class MirrorDescent:
@@ -414,6 +413,10 @@ class MirrorDescent:
 
     def _closed_form_step(self, batch: TensorDictBase) -> TensorDict:
         flat = batch.reshape(-1)
+        if self.dual.next_value == "state_action_mean":  # the groups do not depend on V
+            flat = flat.clone(False)
+            flat.set(self.dual.tensor_keys.state_action_group,
+                     self.dual.state_action_groups(flat))
         solved = _solve_reps_dual(self.dual, flat, self.config)
         extras = solved["extras"]
         ess = extras.ess.item()
@@ -441,7 +444,6 @@ class MirrorDescent:
                 "kl": extras.kl,
                 "ess": extras.ess,
                 "weighted_nll": nll.detach(),
-                "projected": torch.tensor(solved["projected"]),
                 "restored": torch.tensor(solved["restored"]),
             },
             batch_size=[],

@@ -1,0 +1,227 @@
+"""REPS: mirror descent with the Shannon divergence D_S, from samples (seed §2.3, eq. 32).
+
+Each iteration collects ``collector.frames_per_batch`` frames with the current policy;
+their state-action distribution is q. It then solves the REPS dual
+
+    min_{V, η_P > 0}  η_P ε + η_P log (1/N) Σ_i exp(δ̂_i / η_P),
+    δ̂_i = r_i + γ V(s'_i) − V(s_i)     (γ = 1: the average-reward form),
+
+by L-BFGS (``loss.form=returns``: δ̂_i = G_i − V(s_i), the episodic variant). The
+weights w_i ∝ exp(δ̂_i / η_P) are the next state-action distribution μ, with
+D_S(μ‖q) ≤ ε. The policy is then fitted to them by weighted maximum likelihood. There is
+no critic training loop and no learning rate on the dual: V and η_P come from the dual.
+
+    python recipes/reps/train.py                                   # CartPole-v1
+    python recipes/reps/train.py --config-name config_pendulum     # Gaussian policy
+    python recipes/reps/train.py --config-name config_riverswim    # finite MDP, exact ρ
+    python recipes/reps/train.py env.id=finite/Garnet-20-4-3-s0 --config-name config_riverswim
+
+Writes config.yaml, summary.json, learning_curve.png, the logger's files and
+checkpoints/ to the run folder (hydra.run.dir=DIR to choose it).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+from torchrl.collectors import Collector
+from torchrl.objectives.value.functional import reward2go
+
+from torchrl_mirror.envs import is_atari, is_finite, make_env
+from torchrl_mirror.models import ACTIVATIONS, make_actor, make_critic
+from torchrl_mirror.objectives import (
+    IdentityFeatures,
+    PolynomialFeatures,
+    RandomFourierFeatures,
+    REPSDualLoss,
+    SurrogateLoss,
+    linear_value_network,
+)
+from torchrl_mirror.optim import MirrorDescent
+from torchrl_mirror.training import (
+    ConfigError,
+    EvalCurve,
+    RunFolder,
+    Tracker,
+    check,
+    check_common,
+    evaluate_policy,
+    load_checkpoint,
+    resolve_device,
+    run_recipe,
+    save_checkpoint,
+)
+
+VALUE_KINDS = ("polynomial", "fourier", "mlp", "tabular")
+
+
+def check_config(cfg: DictConfig) -> None:
+    """Every setting that can be checked before any work, with a message naming it."""
+    check_common(cfg)
+    check(not is_atari(cfg.env.id), "env.id", "the REPS recipe has no pixel config; use "
+          "classic control or finite/... ids")
+    check(cfg.model.activation in ACTIVATIONS, "model.activation",
+          f"one of {sorted(ACTIVATIONS)}, got {cfg.model.activation!r}")
+    check(cfg.value.kind in VALUE_KINDS, "value.kind",
+          f"one of {VALUE_KINDS}, got {cfg.value.kind!r}")
+    check(cfg.value.kind != "tabular" or is_finite(cfg.env.id), "value.kind",
+          "tabular needs a finite/... env (one-hot observations)")
+    check(cfg.value.fourier_features >= 1, "value.fourier_features", "must be ≥ 1")
+    check(cfg.value.length_scale > 0, "value.length_scale",
+          f"must be > 0, got {cfg.value.length_scale}")
+    check(cfg.loss.epsilon > 0, "loss.epsilon", f"must be > 0, got {cfg.loss.epsilon}")
+    check(cfg.loss.form in ("bellman", "returns"), "loss.form",
+          f"bellman or returns, got {cfg.loss.form!r}")
+    check(cfg.loss.next_value in ("sample", "state_action_mean"), "loss.next_value",
+          f"sample or state_action_mean, got {cfg.loss.next_value!r}")
+    check(0 < cfg.loss.discount <= 1, "loss.discount",
+          f"must be in (0, 1], got {cfg.loss.discount}")
+    for key in ("dual_iterations", "dual_rounds", "fit_steps", "fit_lr"):
+        check(cfg.optim[key] > 0, f"optim.{key}", f"must be > 0, got {cfg.optim[key]}")
+    check(0 <= cfg.optim.min_ess <= 1, "optim.min_ess", f"must be in [0, 1], got "
+          f"{cfg.optim.min_ess}")
+
+
+def make_value_network(cfg: DictConfig, obs_dim: int):
+    """V for the dual: linear in [o, o², 1], in random Fourier features, tabular, or an MLP.
+
+    The recipe keeps V in float64: with float32 V the L-BFGS solve of the dual stalls
+    short of flow balance on large batches (tests/optim/test_reps_step.py)."""
+    kind = cfg.value.kind
+    if kind == "mlp":
+        return make_critic(obs_dim, cfg.value.hidden, cfg.model.activation)
+    features = {
+        "polynomial": lambda: PolynomialFeatures(obs_dim),
+        "fourier": lambda: RandomFourierFeatures(obs_dim, cfg.value.fourier_features,
+                                                 cfg.value.length_scale, seed=cfg.seed),
+        "tabular": lambda: IdentityFeatures(obs_dim),
+    }[kind]()
+    return linear_value_network(features)
+
+
+def exact_average_reward(actor, mdp) -> float:
+    """ρ(π) of the actor's policy on the known finite MDP (its evaluation)."""
+    from tensordict import TensorDict
+
+    eye = torch.eye(mdp.n_states)
+    with torch.no_grad():
+        logits = actor.module[0](TensorDict({"observation": eye}, [mdp.n_states]))["logits"]
+    return mdp.evaluate(torch.softmax(logits.double(), -1)).rho.item()
+
+
+def train(cfg: DictConfig, run: RunFolder) -> dict:
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    device = resolve_device(cfg.device)
+
+    # 1. environments (finite MDPs are evaluated exactly, gym envs on seeded copies)
+    env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device)
+    obs_dim = env.observation_spec["observation"].shape[-1]
+    mdp = env.base_env.mdp if is_finite(cfg.env.id) else None
+
+    # 2. the policy, and V of the dual
+    try:
+        actor = make_actor(obs_dim, env.action_spec_unbatched, cfg.model.hidden,
+                           cfg.model.activation, initial_log_std=cfg.model.initial_log_std,
+                           policy=cfg.model.policy).to(device)
+    except ValueError as err:
+        raise ConfigError(f"model.policy: {err} (env.id={cfg.env.id})") from None
+    value = make_value_network(cfg, obs_dim).to(device, torch.float64)  # a precise dual
+
+    # 3. the D_S step: the REPS dual, minimised by L-BFGS, then a weighted ML fit
+    dual = REPSDualLoss(value, epsilon=cfg.loss.epsilon, discount=cfg.loss.discount,
+                        form=cfg.loss.form, next_value=cfg.loss.next_value)
+    reps = MirrorDescent(
+        SurrogateLoss(actor), mode="closed_form", dual=dual,
+        dual_iterations=cfg.optim.dual_iterations, dual_rounds=cfg.optim.dual_rounds,
+        fit_steps=cfg.optim.fit_steps, fit_lr=cfg.optim.fit_lr,
+        min_ess=cfg.optim.min_ess,
+    )
+
+    # 4. resume: parameters, optimizer state, counters, evaluation curve, RNG
+    frames, iteration, curve, resumed_from, diagnostics = 0, 0, EvalCurve(), None, []
+    if cfg.checkpoint.resume is not None:
+        state = load_checkpoint(cfg.checkpoint.resume)
+        actor.load_state_dict(state["actor"])
+        dual.load_state_dict(state["dual"])
+        reps.load_state_dict(state["mirror_descent"])
+        frames, iteration = state["frames"], state["iteration"]
+        curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
+        diagnostics = state["diagnostics"]
+        torch.set_rng_state(state["rng"])
+        resumed_from = {"frames": frames, "iteration": iteration}
+        check(frames < cfg.collector.total_frames, "collector.total_frames",
+              f"the checkpoint is already at {frames} frames")
+
+    def checkpoint() -> None:
+        save_checkpoint(run.checkpoints / f"iteration_{iteration:06d}.pt", {
+            "frames": frames, "iteration": iteration, "eval_curve": curve.points,
+            "diagnostics": diagnostics, "actor": actor.state_dict(),
+            "dual": dual.state_dict(), "mirror_descent": reps.state_dict(),
+            "rng": torch.get_rng_state(), "config": OmegaConf.to_container(cfg),
+        })
+
+    # 5. evaluation: exact ρ(π) on a finite MDP, else the deterministic policy on
+    #    separate envs seeded seed + 10000
+    if mdp is not None:
+        def evaluate() -> float:
+            return exact_average_reward(actor, mdp)
+    else:
+        eval_env = make_env(cfg.env.id, cfg.eval.episodes, seed=cfg.seed + 10_000,
+                            device=device)
+
+        def evaluate() -> float:
+            return evaluate_policy(actor, eval_env, cfg.eval.max_steps)
+
+    tracker = Tracker(run, algorithm="reps", env_id=cfg.env.id,
+                      total_frames=cfg.collector.total_frames, evaluate=evaluate,
+                      eval_interval=cfg.eval.interval_frames,
+                      logger_backend=cfg.logger.backend, frames=frames, curve=curve)
+    collector = Collector(
+        env, actor, frames_per_batch=cfg.collector.frames_per_batch,
+        total_frames=cfg.collector.total_frames - frames, device=device,
+        auto_register_policy_transforms=False, track_traj_ids=False,
+    )
+    tracker.start()
+
+    # 6. the loop: collect → (returns) → dual by L-BFGS → weighted ML fit → evaluate
+    for batch in collector:
+        iteration += 1
+        if cfg.loss.form == "returns":  # G_t within each trajectory, cut at the batch end
+            batch["return_to_go"] = reward2go(batch["next", "reward"], batch["next", "done"],
+                                              gamma=cfg.loss.discount, time_dim=-2)
+        info = reps.step(batch.reshape(-1))
+        row = {key: float(info[key]) for key in ("temperature", "dual", "kl", "ess")}
+        row.update(frames=tracker.frames + batch.numel(), epsilon=float(dual.epsilon),
+                   restored=bool(info["restored"]))
+        diagnostics.append(row)
+        tracker.log({k: v for k, v in row.items() if k != "frames"})
+        done = batch["next", "done"].squeeze(-1)
+        postfix = {"kl": row["kl"], "ess": row["ess"]}
+        if done.any():
+            postfix["train_return"] = batch["next", "episode_reward"][done].mean().item()
+        tracker.update(batch.numel(), **postfix)
+        frames = tracker.frames
+        if cfg.checkpoint.interval and iteration % cfg.checkpoint.interval == 0:
+            checkpoint()
+    collector.shutdown()
+
+    # 7. summary.json (with the dual's diagnostics) and the learning curve
+    extra = {"resumed_from": resumed_from, "diagnostics": diagnostics}
+    if mdp is not None:
+        rho_star = mdp.solve().rho.item()
+        extra.update(optimal_average_reward=rho_star,
+                     relative_gap=(rho_star - tracker.curve.final) / abs(rho_star))
+    summary = tracker.finish(
+        title=f"REPS (ε = {cfg.loss.epsilon}) on {cfg.env.id}", **extra)
+    checkpoint()
+    print(f"final eval return {summary['final_eval_return']:.4g} "
+          f"(best {summary['best_eval_return']:.4g}) after {frames} frames; "
+          f"run folder {run.path}")
+    return summary
+
+
+if __name__ == "__main__":
+    run_recipe(Path(__file__).parent, "config", check_config, train, recipe_name="reps")

@@ -1,0 +1,92 @@
+"""recipes/reps end to end: it learns on CartPole, reaches ρ* on RiverSwim with every
+iteration's KL within ε, resumes, and rejects bad settings cleanly."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "recipes" / "reps" / "train.py"
+
+
+def run(run_dir: Path, *overrides: str, timeout: int = 300):
+    return subprocess.run(
+        [sys.executable, str(SCRIPT), f"hydra.run.dir={run_dir}", "eval.episodes=5",
+         *overrides],
+        capture_output=True, text=True, timeout=timeout, cwd=ROOT,
+    )
+
+
+def summary_of(run_dir: Path) -> dict:
+    return json.loads((run_dir / "summary.json").read_text())
+
+
+def test_cartpole_return_rises_and_every_iteration_keeps_the_kl_bound(tmp_path):
+    proc = run(tmp_path / "run", "collector.total_frames=12288", "eval.interval_frames=4096")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = summary_of(tmp_path / "run")
+    assert set(summary) >= {"algorithm", "env", "frames", "wall_s", "fps", "final_eval_return",
+                            "best_eval_return", "eval_curve", "diagnostics"}
+    assert summary["algorithm"] == "reps" and summary["frames"] == 12288
+    assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 100
+    diagnostics = summary["diagnostics"]
+    assert len(diagnostics) == 3
+    for row in diagnostics:  # realised KL against ε, η_P > 0, ESS a fraction
+        assert 0 < row["kl"] <= row["epsilon"] * 1.1
+        assert row["temperature"] > 0 and 0 < row["ess"] <= 1
+    assert (tmp_path / "run" / "reps" / "scalars" / "train" / "kl.csv").exists()
+    assert (tmp_path / "run" / "learning_curve.png").stat().st_size > 5000
+
+
+def test_river_swim_reaches_the_lp_optimum_within_two_percent(tmp_path):
+    proc = run(tmp_path / "run", "--config-name", "config_riverswim",
+               "collector.total_frames=49152", "logger.backend=none")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = summary_of(tmp_path / "run")
+    assert summary["eval_curve"][0][1] < 0.5 * summary["optimal_average_reward"]
+    assert summary["relative_gap"] < 0.02
+    assert summary["final_eval_return"] == pytest.approx(
+        summary["optimal_average_reward"] * (1 - summary["relative_gap"]))
+    assert all(row["kl"] <= row["epsilon"] * 1.1 for row in summary["diagnostics"])
+
+
+def test_resume_continues_from_the_checkpoint(tmp_path):
+    common = ("--config-name", "config_riverswim", "logger.backend=none",
+              "checkpoint.interval=1")
+    first = run(tmp_path / "a", *common, "collector.total_frames=8192")
+    assert first.returncode == 0, first.stderr[-2000:]
+    second = run(tmp_path / "b", *common, "collector.total_frames=16384",
+                 f"checkpoint.resume={tmp_path / 'a' / 'checkpoints'}")
+    assert second.returncode == 0, second.stderr[-2000:]
+    a, b = summary_of(tmp_path / "a"), summary_of(tmp_path / "b")
+    assert b["resumed_from"] == {"frames": 8192, "iteration": 2} and b["frames"] == 16384
+    assert b["eval_curve"][: len(a["eval_curve"])] == a["eval_curve"]
+    assert b["diagnostics"][:2] == a["diagnostics"]
+    saved = torch.load(tmp_path / "b" / "checkpoints" / "iteration_000004.pt",
+                       weights_only=False)
+    assert saved["mirror_descent"]["iteration"] == 4
+
+
+@pytest.mark.parametrize(
+    "override,message",
+    [
+        ("loss.epsilon=0", "loss.epsilon: must be > 0"),
+        ("value.kind=tabular", "value.kind: tabular needs a finite/... env"),
+        ("loss.form=bogus", "loss.form: bellman or returns"),
+        ("env.id=finite/RiverSwim", "env.id: unknown finite MDP 'finite/RiverSwim'"),
+        ("env.id=ALE/Breakout-v5", "env.id: the REPS recipe has no pixel config"),
+        ("loss.next_value=mean", "loss.next_value: sample or state_action_mean"),
+    ],
+)
+def test_bad_settings_stop_with_one_line_and_no_run_folder(tmp_path, override, message):
+    proc = run(tmp_path / "run", override, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [f"error: {proc.stderr.strip()[7:]}"]
+    assert message in proc.stderr
+    assert not (tmp_path / "run").exists()
