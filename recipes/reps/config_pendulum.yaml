@@ -15,6 +15,10 @@ collector:
 model:
   initial_log_std: 0.0
 
+loss:                         # the episodic form learned here; the Bellman form did not
+  form: returns               # (see docs/reps.md)
+  discount: 0.95
+
 value:
   kind: fourier
   fourier_features: 256

@@ -5,6 +5,7 @@
 | mirror descent, eq. 24: TRPO (eq. 42), MDPO, REPS (eq. 32) | :class:`MirrorDescent` (``mode=``) |
 | dual averaging, eqs. 25–27: A3C (eq. 20) and Neu et al.'s fix (eq. 38) | :class:`DualAveraging` |
 | TorchRL ``Trainer`` integration | :class:`MirrorDescentStepper`, :class:`DualAveragingStepper` |
+| A3C's shared optimizer statistics | :func:`share_optimizer_state`, :func:`make_optimizer` |
 | TRPO's linear algebra | :func:`conjugate_gradient`, :func:`kl_hessian_vector_product` |
 """
 
@@ -17,6 +18,12 @@ from torchrl_mirror.optim.mirror_descent import (
     MirrorDescent,
     Proximal,
     TrustRegion,
+)
+from torchrl_mirror.optim.shared import (
+    OPTIMIZERS,
+    load_shared_state_dict,
+    make_optimizer,
+    share_optimizer_state,
 )
 from torchrl_mirror.optim.steppers import DualAveragingStepper, MirrorDescentStepper
 
@@ -33,4 +40,8 @@ __all__ = [
     "CGInfo",
     "kl_hessian_vector_product",
     "flat_grad",
+    "share_optimizer_state",
+    "make_optimizer",
+    "load_shared_state_dict",
+    "OPTIMIZERS",
 ]

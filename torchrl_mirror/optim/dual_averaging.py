@@ -62,6 +62,8 @@ class DualAveraging:
         optimizer: a torch optimizer over the actor's parameters; RMSProp (α = 0.99, as
             in A3C) with ``lr`` by default.
         lr: learning rate of the default optimizer.
+        max_grad_norm: clip the gradient's global norm to this before each step
+            (``None``: no clipping).
     """
 
     def __init__(
@@ -74,6 +76,7 @@ class DualAveraging:
         inner_steps: int = 50,
         optimizer: torch.optim.Optimizer | None = None,
         lr: float = 7e-4,
+        max_grad_norm: float | None = None,
     ) -> None:
         if mode not in DA_MODES:
             raise ValueError(f"mode must be one of {DA_MODES}, got {mode!r}")
@@ -89,6 +92,9 @@ class DualAveraging:
         self.optimizer = optimizer or torch.optim.RMSprop(
             params, lr=check_positive("lr", lr), alpha=0.99, eps=1e-5
         )
+        self.params = params
+        self.max_grad_norm = (None if max_grad_norm is None
+                              else check_positive("max_grad_norm", max_grad_norm))
         self.iteration = 0
 
     def step(self, batch: TensorDictBase) -> TensorDict:
@@ -104,6 +110,8 @@ class DualAveraging:
                 raise FloatingPointError("DualAveraging: the loss became non-finite; lower lr")
             self.optimizer.zero_grad()
             loss.backward()
+            if self.max_grad_norm is not None:
+                torch.nn.utils.clip_grad_norm_(self.params, self.max_grad_norm)
             self.optimizer.step()
         return TensorDict(
             {

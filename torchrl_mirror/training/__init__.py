@@ -8,6 +8,7 @@ from torchrl_mirror.training.evaluation import evaluate_policy
 from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve, frames_to_threshold
 from torchrl_mirror.training.tracker import LOGGER_BACKENDS, Tracker
+from torchrl_mirror.training.workers import WorkerControl, WorkerError, WorkerPool
 
 __all__ = [
     "ConfigError",
@@ -23,4 +24,7 @@ __all__ = [
     "LOGGER_BACKENDS",
     "check_common",
     "resolve_device",
+    "WorkerPool",
+    "WorkerControl",
+    "WorkerError",
 ]

@@ -52,7 +52,9 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
 
         check(importlib.util.find_spec("tensorboard") is not None, "logger.backend",
               "tensorboard is not installed (pip install 'torchrl-mirror[tensorboard]')")
-    check(cfg.checkpoint.interval >= 0, "checkpoint.interval", "must be ≥ 0")
+    for key in ("interval", "interval_frames"):
+        if key in cfg.checkpoint:
+            check(cfg.checkpoint[key] >= 0, f"checkpoint.{key}", "must be ≥ 0")
     if cfg.checkpoint.resume is not None:
         check(Path(cfg.checkpoint.resume).exists(), "checkpoint.resume",
               f"no such file or folder {cfg.checkpoint.resume!r}")

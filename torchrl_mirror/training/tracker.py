@@ -131,6 +131,11 @@ class Tracker:
             self.logger.log_scalar(f"{prefix}/{key}", float(value), step=self.frames)
 
     @property
+    def next_eval(self) -> int:
+        """The frame count at which the next evaluation is due."""
+        return self._next_eval
+
+    @property
     def fps(self) -> float:
         return (self.frames - self.start_frames) / max(self.train_seconds, 1e-9)
 

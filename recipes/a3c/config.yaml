@@ -1,0 +1,59 @@
+# A3C on CartPole-v1: recipes/a3c/train.py. Override any field with key=value, e.g.
+#   python recipes/a3c/train.py workers=1 variant=dual_averaging optim.name=adam
+# and choose the run folder with hydra.run.dir=DIR (default outputs/a3c/<date_time>).
+
+seed: 0
+device: cpu                  # hogwild workers share CPU memory (backend=ray may use auto)
+threads: 1                   # torch CPU threads of the parent (each worker uses one)
+
+backend: hogwild             # hogwild: torch.multiprocessing workers, lock-free updates
+                             # ray: TorchRL's Ray collector (async) feeding one learner
+workers: 2                   # asynchronous workers
+variant: a3c                 # a3c: one step per rollout on surrogate + β H, β fixed
+                             # dual_averaging: Neu et al.'s fix (inner steps, growing η_k)
+
+env:
+  id: CartPole-v1
+  num_envs: 4                # environments per worker, stepped as one batch
+                             # (1 as in the paper: ~4× fewer frames/s on CartPole)
+
+collector:
+  t_max: 5                   # rollout length per update (the paper's t_max)
+  total_frames: 500000
+
+model:
+  policy: auto
+  hidden: [64, 64]
+  activation: tanh
+  critic_hidden: [64, 64]
+
+loss:
+  gamma: 0.99
+  estimator: nstep           # nstep: t_max-step returns (GAE with λ = 1) | gae
+  gae_lambda: 0.95           # estimator=gae
+  entropy_coeff: 0.01        # β (variant=a3c)
+
+dual_averaging:              # variant=dual_averaging
+  schedule: linear           # η_k = scale · k (linear) | constant | geometric
+  scale: 10.0
+  inner_steps: 5             # optimizer steps per rollout's subproblem
+  soft_returns: true         # returns of r − log π / η_k (needed for the fixed point)
+
+optim:
+  name: rmsprop              # rmsprop (shared statistics, as in A3C) | adam
+  lr: 0.0007
+  critic_lr: 0.0007
+  eps: 0.00001
+  max_grad_norm: 0.5
+
+eval:
+  interval_frames: 5000
+  episodes: 10
+  max_steps: 500
+
+logger:
+  backend: csv               # csv | tensorboard | none
+
+checkpoint:
+  interval_frames: 50000     # frames between checkpoints (0: only at the end)
+  resume: null               # a checkpoint file, or a run's checkpoints/ folder

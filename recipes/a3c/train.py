@@ -1,0 +1,328 @@
+"""A3C: dual averaging with the conditional entropy R_C, from asynchronous workers
+(seed §2.3, eqs. 19-20 and 37-38).
+
+Every worker owns an environment and a TorchRL collector over the *shared* actor. After
+each rollout of ``collector.t_max`` steps it computes n-step returns (TorchRL's GAE with
+λ = 1, or GAE with ``loss.gae_lambda``) and updates the shared parameters lock-free
+(Hogwild) with a shared optimizer (RMSProp as in the paper, Adam by config):
+
+* ``variant=a3c``: one step on −(surrogate + β H(π)) per rollout: approximate dual
+  averaging with η = 1/β held fixed, as A3C does;
+* ``variant=dual_averaging``: Neu et al.'s fix: each rollout's regularized subproblem
+  gets ``dual_averaging.inner_steps`` steps, its entropy coefficient 1/η_k falls as η_k
+  grows, and the returns are those of the regularized reward r − log π / η_k.
+
+The critic is fitted on the same returns. The parent process evaluates, logs and
+checkpoints, pausing the workers between their updates; a worker that raises or dies
+ends the run within a second with its rank and reason, a checkpoint and status 1;
+Ctrl-C stops every worker and writes a resumable checkpoint (status 130).
+``backend=ray`` replaces the processes by TorchRL's Ray collector (asynchronous) feeding
+one learner.
+
+    python recipes/a3c/train.py                                   # CartPole-v1, 2 workers
+    python recipes/a3c/train.py variant=dual_averaging
+    python recipes/a3c/train.py --config-name config_atari        # the seed's pixel setup
+    python recipes/a3c/train.py backend=ray workers=2
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from functools import partial
+from pathlib import Path
+
+import ale_py  # noqa: F401  (registers ALE/... envs, also in spawned workers)
+import torch
+import torch.multiprocessing as mp
+from omegaconf import DictConfig, OmegaConf
+from torchrl.collectors import Collector
+from torchrl.objectives.value import GAE
+
+from torchrl_mirror.envs import make_env
+from torchrl_mirror.exact import StepSizeSchedule
+from torchrl_mirror.models import ACTIVATIONS, make_actor, make_critic
+from torchrl_mirror.objectives import ConditionalEntropyLoss, CriticLoss, SurrogateLoss
+from torchrl_mirror.optim import (
+    OPTIMIZERS,
+    DualAveraging,
+    load_shared_state_dict,
+    make_optimizer,
+)
+from torchrl_mirror.training import (
+    ConfigError,
+    EvalCurve,
+    RunFolder,
+    Tracker,
+    WorkerError,
+    WorkerPool,
+    check,
+    check_common,
+    evaluate_policy,
+    load_checkpoint,
+    run_recipe,
+    save_checkpoint,
+)
+
+VARIANTS = {"a3c": "a3c", "dual_averaging": "fix"}  # recipe name → DualAveraging mode
+
+
+def check_config(cfg: DictConfig) -> None:
+    """Every setting that can be checked before any work, with a message naming it."""
+    check_common(cfg, batch_key=None)
+    check(cfg.backend in ("hogwild", "ray"), "backend", f"hogwild or ray, got {cfg.backend!r}")
+    check(cfg.backend != "ray" or importlib.util.find_spec("ray") is not None, "backend",
+          "ray is not installed (pip install 'torchrl-mirror[ray]')")
+    check(cfg.backend != "hogwild" or cfg.device != "cuda", "device",
+          "hogwild workers share CPU memory; use device=cpu or backend=ray")
+    check(isinstance(cfg.workers, int) and cfg.workers >= 1, "workers",
+          f"must be an integer ≥ 1, got {cfg.workers}")
+    check(cfg.variant in VARIANTS, "variant", f"one of {sorted(VARIANTS)}, got {cfg.variant!r}")
+    check(isinstance(cfg.collector.t_max, int) and cfg.collector.t_max >= 1, "collector.t_max",
+          f"must be an integer ≥ 1, got {cfg.collector.t_max}")
+    check(cfg.collector.total_frames > 0, "collector.total_frames", "must be > 0")
+    check(cfg.model.activation in ACTIVATIONS, "model.activation",
+          f"one of {sorted(ACTIVATIONS)}, got {cfg.model.activation!r}")
+    check(0 < cfg.loss.gamma <= 1, "loss.gamma", f"must be in (0, 1], got {cfg.loss.gamma}")
+    check(cfg.loss.estimator in ("nstep", "gae"), "loss.estimator",
+          f"nstep or gae, got {cfg.loss.estimator!r}")
+    check(0 <= cfg.loss.gae_lambda <= 1, "loss.gae_lambda",
+          f"must be in [0, 1], got {cfg.loss.gae_lambda}")
+    check(cfg.loss.entropy_coeff > 0, "loss.entropy_coeff",
+          f"must be > 0, got {cfg.loss.entropy_coeff}")
+    check(cfg.optim.name in OPTIMIZERS, "optim.name", f"one of {OPTIMIZERS}, got "
+          f"{cfg.optim.name!r}")
+    for key in ("lr", "critic_lr", "eps", "max_grad_norm"):
+        check(cfg.optim[key] > 0, f"optim.{key}", f"must be > 0, got {cfg.optim[key]}")
+    check(cfg.dual_averaging.inner_steps >= 1, "dual_averaging.inner_steps", "must be ≥ 1")
+    try:
+        StepSizeSchedule(cfg.dual_averaging.schedule, cfg.dual_averaging.scale)
+    except ValueError as err:
+        raise ConfigError(f"dual_averaging.schedule: {err}") from None
+
+
+def build_models(cfg: DictConfig):
+    """The actor and critic (CPU), from the env's specs."""
+    probe = make_env(cfg.env.id, 1)
+    obs_dim = probe.observation_spec["observation"].shape[-1]
+    try:
+        actor = make_actor(obs_dim, probe.action_spec_unbatched, cfg.model.hidden,
+                           cfg.model.activation, policy=cfg.model.policy)
+    except ValueError as err:
+        raise ConfigError(f"model.policy: {err} (env.id={cfg.env.id})") from None
+    critic = make_critic(obs_dim, cfg.model.critic_hidden, cfg.model.activation)
+    probe.close()
+    return actor, critic
+
+
+class Learner:
+    """One worker's (or the Ray learner's) update: returns → DA step → critic step."""
+
+    def __init__(self, cfg: DictConfig, actor, critic, actor_optim, critic_optim) -> None:
+        self.cfg = cfg
+        self.entropy = ConditionalEntropyLoss(actor, coeff=cfg.loss.entropy_coeff)
+        self.dual_averaging = DualAveraging(
+            SurrogateLoss(actor, normalize_advantage=False), self.entropy,
+            mode=VARIANTS[cfg.variant], inner_steps=cfg.dual_averaging.inner_steps,
+            schedule=StepSizeSchedule(cfg.dual_averaging.schedule, cfg.dual_averaging.scale),
+            optimizer=actor_optim, max_grad_norm=cfg.optim.max_grad_norm,
+        )
+        lmbda = 1.0 if cfg.loss.estimator == "nstep" else cfg.loss.gae_lambda
+        self.returns = GAE(gamma=cfg.loss.gamma, lmbda=lmbda, value_network=critic)
+        self.critic, self.critic_loss, self.critic_optim = critic, CriticLoss(critic), critic_optim
+
+    def update(self, batch) -> dict:
+        soft = self.cfg.variant == "dual_averaging" and self.cfg.dual_averaging.soft_returns
+        if soft:  # the regularized reward r − (1/η_k) log π(a|s) of the next subproblem
+            coeff = 1.0 / self.dual_averaging.schedule(self.dual_averaging.iteration + 1)
+            reward = batch["next", "reward"]
+            batch["next", "reward"] = reward - coeff * batch["action_log_prob"].reshape(
+                reward.shape)
+        with torch.no_grad():
+            self.returns(batch)  # "advantage", "value_target"
+        info = self.dual_averaging.step(batch)
+        loss = self.critic_loss(batch)["loss_critic"]
+        self.critic_optim.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.critic.parameters(), self.cfg.optim.max_grad_norm)
+        self.critic_optim.step()
+        return {"policy_entropy": float(info["policy_entropy"]),
+                "entropy_coeff": float(info["entropy_coeff"]), "critic_loss": loss.item()}
+
+
+def worker(rank, control, cfg_dict, actor, critic, actor_optim, critic_optim, frames,
+           iterations, episode_returns) -> None:
+    """A Hogwild worker: its own env and collector over the shared actor."""
+    cfg = OmegaConf.create(cfg_dict)
+    torch.set_num_threads(1)
+    seed = cfg.seed * 1000 + rank + 1
+    torch.manual_seed(seed)
+    env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed)
+    learner = Learner(cfg, actor, critic, actor_optim, critic_optim)
+    learner.dual_averaging.iteration = iterations[rank]
+    collector = Collector(env, actor, frames_per_batch=cfg.collector.t_max * cfg.env.num_envs,
+                          total_frames=-1, auto_register_policy_transforms=False,
+                          track_traj_ids=False)
+    if not control.checkpoint():  # built: wait for the parent's start
+        return
+    for batch in collector:
+        if frames.value >= cfg.collector.total_frames:
+            break
+        learner.update(batch)
+        with frames.get_lock():
+            frames.value += batch.numel()
+        iterations[rank] = learner.dual_averaging.iteration
+        done = batch["next", "done"].squeeze(-1)
+        if done.any():
+            episode_returns[rank] = batch["next", "episode_reward"][done].mean().item()
+        if not control.checkpoint():
+            break
+    collector.shutdown()
+
+
+def train(cfg: DictConfig, run: RunFolder) -> dict:
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    actor, critic = build_models(cfg)
+    eval_env = make_env(cfg.env.id, cfg.eval.episodes, seed=cfg.seed + 10_000)
+
+    # shared parameters and shared optimizer statistics
+    actor.share_memory()
+    critic.share_memory()
+    actor_optim = make_optimizer(cfg.optim.name, actor.parameters(), cfg.optim.lr,
+                                 cfg.optim.eps)
+    critic_optim = make_optimizer(cfg.optim.name, critic.parameters(), cfg.optim.critic_lr,
+                                  cfg.optim.eps)
+    start_frames, curve, iterations, resumed_from = 0, EvalCurve(), [0] * cfg.workers, None
+    if cfg.checkpoint.resume is not None:
+        state = load_checkpoint(cfg.checkpoint.resume)
+        with torch.no_grad():
+            for module, key in ((actor, "actor"), (critic, "critic")):
+                for p, v in zip(module.state_dict().values(), state[key].values(),
+                                strict=True):
+                    p.copy_(v)  # in place: the tensors stay in shared memory
+        load_shared_state_dict(actor_optim, state["actor_optimizer"])
+        load_shared_state_dict(critic_optim, state["critic_optimizer"])
+        start_frames = state["frames"]
+        curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
+        saved = state["iterations"]
+        iterations = [saved[r] if r < len(saved) else 0 for r in range(cfg.workers)]
+        resumed_from = {"frames": start_frames}
+        check(start_frames < cfg.collector.total_frames, "collector.total_frames",
+              f"the checkpoint is already at {start_frames} frames")
+
+    frames = mp.Value("q", start_frames)
+    shared_iterations = mp.Array("q", iterations)
+    episode_returns = mp.Array("d", [float("nan")] * cfg.workers)
+
+    def checkpoint() -> Path:
+        return save_checkpoint(run.checkpoints / f"frames_{frames.value:010d}.pt", {
+            "frames": frames.value, "eval_curve": curve.points,
+            "iterations": list(shared_iterations),
+            "actor": actor.state_dict(), "critic": critic.state_dict(),
+            "actor_optimizer": actor_optim.state_dict(),
+            "critic_optimizer": critic_optim.state_dict(),
+            "config": OmegaConf.to_container(cfg),
+        })
+
+    if cfg.backend == "ray":
+        return train_ray(cfg, run, actor, critic, actor_optim, critic_optim, eval_env,
+                         start_frames, curve, resumed_from)
+
+    pool = WorkerPool(worker, cfg.workers, args=(
+        OmegaConf.to_container(cfg), actor, critic, actor_optim, critic_optim, frames,
+        shared_iterations, episode_returns))
+    tracker = Tracker(run, algorithm=f"a3c ({cfg.variant})", env_id=cfg.env.id,
+                      total_frames=cfg.collector.total_frames,
+                      evaluate=lambda: evaluate_policy(actor, eval_env, cfg.eval.max_steps),
+                      eval_interval=cfg.eval.interval_frames,
+                      logger_backend=cfg.logger.backend, frames=start_frames, curve=curve)
+    last_checkpoint = start_frames
+    try:
+        pool.start(paused=True)
+        run.write_json("workers.json", {"pids": pool.pids})
+        pool.wait_until_paused()  # every worker built its env and collector
+        tracker.start()
+        pool.resume()
+        while True:
+            pool.raise_if_failed(timeout=0.2)  # wakes at once if a worker dies
+            finished = frames.value >= cfg.collector.total_frames or pool.all_finished()
+            due_checkpoint = (cfg.checkpoint.interval_frames
+                              and frames.value - last_checkpoint >= cfg.checkpoint.interval_frames)
+            returns = [r for r in episode_returns if r == r]
+            postfix = {"train_return": sum(returns) / len(returns)} if returns else {}
+            if frames.value >= tracker.next_eval or finished or due_checkpoint:
+                with pool.paused():
+                    tracker.update(frames.value - tracker.frames, **postfix)
+                    tracker.log({"frames_per_s": tracker.fps})
+                    if due_checkpoint:
+                        checkpoint()
+                        last_checkpoint = frames.value
+            else:
+                tracker.update(frames.value - tracker.frames, **postfix)
+            if finished:
+                break
+    except WorkerError as err:
+        pool.stop()
+        path = checkpoint()
+        print(f"error: {err}; checkpoint {path}", file=sys.stderr)
+        raise SystemExit(1) from None
+    except KeyboardInterrupt:
+        pool.stop()
+        path = checkpoint()
+        print(f"interrupted at {frames.value} frames; every worker stopped; resume with "
+              f"checkpoint.resume={path}", file=sys.stderr)
+        raise SystemExit(130) from None
+    pool.stop()
+    checkpoint()
+    summary = tracker.finish(title=f"A3C ({cfg.variant}, {cfg.workers} workers) on {cfg.env.id}",
+                             workers=cfg.workers, backend=cfg.backend,
+                             updates=sum(shared_iterations),
+                             updates_per_worker=list(shared_iterations),
+                             resumed_from=resumed_from)
+    print(f"final eval return {summary['final_eval_return']:.1f} "
+          f"(best {summary['best_eval_return']:.1f}) after {summary['frames']} frames; "
+          f"run folder {run.path}")
+    return summary
+
+
+def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, eval_env, start_frames,
+              curve, resumed_from) -> dict:
+    """TorchRL's Ray collector (asynchronous: each batch from the weights a worker had)
+    feeding one learner, which pushes its weights back after every update."""
+    import ray
+
+    if not ray.is_initialized():
+        ray.init(log_to_driver=False, include_dashboard=False)
+    collector = Collector(
+        partial(make_env, cfg.env.id, cfg.env.num_envs, cfg.seed), actor, backend="ray",
+        num_collectors=cfg.workers, sync=False,
+        frames_per_batch=cfg.collector.t_max * cfg.env.num_envs,
+        total_frames=cfg.collector.total_frames - start_frames,
+    )
+    learner = Learner(cfg, actor, critic, actor_optim, critic_optim)
+    tracker = Tracker(run, algorithm=f"a3c ({cfg.variant}, ray)", env_id=cfg.env.id,
+                      total_frames=cfg.collector.total_frames,
+                      evaluate=lambda: evaluate_policy(actor, eval_env, cfg.eval.max_steps),
+                      eval_interval=cfg.eval.interval_frames,
+                      logger_backend=cfg.logger.backend, frames=start_frames, curve=curve)
+    tracker.start()
+    for batch in collector:
+        learner.update(batch)
+        collector.update_policy_weights_()
+        tracker.update(batch.numel())
+    collector.shutdown()
+    save_checkpoint(run.checkpoints / f"frames_{tracker.frames:010d}.pt", {
+        "frames": tracker.frames, "eval_curve": tracker.curve.points,
+        "iterations": [learner.dual_averaging.iteration],
+        "actor": actor.state_dict(), "critic": critic.state_dict(),
+        "actor_optimizer": actor_optim.state_dict(),
+        "critic_optimizer": critic_optim.state_dict(), "config": OmegaConf.to_container(cfg),
+    })
+    return tracker.finish(title=f"A3C ({cfg.variant}, Ray, {cfg.workers} workers) on "
+                                f"{cfg.env.id}", workers=cfg.workers, backend="ray",
+                          updates=learner.dual_averaging.iteration, resumed_from=resumed_from)
+
+
+if __name__ == "__main__":
+    run_recipe(Path(__file__).parent, "config", check_config, train, recipe_name="a3c")

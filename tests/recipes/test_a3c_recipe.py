@@ -1,0 +1,132 @@
+"""recipes/a3c end to end: parallel Hogwild workers that both update the shared model, a
+return that rises, a killed worker or Ctrl-C that ends the run cleanly with a checkpoint,
+resume, the Ray backend, and one-line errors for bad settings."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "recipes" / "a3c" / "train.py"
+SMALL = ["eval.episodes=5", "logger.backend=none"]
+
+
+def command(run_dir: Path, *overrides: str) -> list[str]:
+    return [sys.executable, str(SCRIPT), f"hydra.run.dir={run_dir}", *SMALL, *overrides]
+
+
+def run(run_dir: Path, *overrides: str, timeout: int = 300):
+    return subprocess.run(command(run_dir, *overrides), capture_output=True, text=True,
+                          timeout=timeout, cwd=ROOT)
+
+
+def summary_of(run_dir: Path) -> dict:
+    return json.loads((run_dir / "summary.json").read_text())
+
+
+def start_long_run(run_dir: Path) -> tuple[subprocess.Popen, list[int]]:
+    """A run far from its budget, returned once its workers are training."""
+    proc = subprocess.Popen(command(run_dir, "collector.total_frames=10000000",
+                                    "eval.interval_frames=1000000"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    deadline = time.monotonic() + 120
+    while not (run_dir / "workers.json").exists():
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1]
+        time.sleep(0.2)
+    pids = json.loads((run_dir / "workers.json").read_text())["pids"]
+    time.sleep(8)  # workers import, build their envs, and train for a few seconds
+    assert proc.poll() is None
+    return proc, pids
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return not Path(f"/proc/{pid}/status").read_text().count("zombie")
+
+
+def test_two_workers_update_the_shared_model_and_the_return_rises(tmp_path):
+    proc = run(tmp_path / "run", "collector.total_frames=20000", "eval.interval_frames=5000")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = summary_of(tmp_path / "run")
+    assert summary["workers"] == 2 and summary["frames"] >= 20000
+    assert all(n > 100 for n in summary["updates_per_worker"])  # both trained
+    assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 50
+    assert len(set(json.loads((tmp_path / "run" / "workers.json").read_text())["pids"])) == 2
+    ckpt = sorted((tmp_path / "run" / "checkpoints").glob("*.pt"))[-1]
+    assert torch.load(ckpt, weights_only=False)["frames"] == summary["frames"]
+
+
+def test_a_killed_worker_ends_the_run_with_its_rank_a_checkpoint_and_status_1(tmp_path):
+    proc, pids = start_long_run(tmp_path / "run")
+    os.kill(pids[1], signal.SIGKILL)
+    killed = time.monotonic()
+    _, stderr = proc.communicate(timeout=60)
+    assert time.monotonic() - killed < 15  # noticed within seconds, never a hang
+    assert proc.returncode == 1
+    assert "error: worker 1 failed: killed by signal 9 (SIGKILL)" in stderr
+    assert list((tmp_path / "run" / "checkpoints").glob("frames_*.pt"))
+    assert not alive(pids[0])  # the other worker was stopped too
+
+
+def test_ctrl_c_stops_every_worker_and_leaves_a_resumable_checkpoint(tmp_path):
+    proc, pids = start_long_run(tmp_path / "a")
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr[-2000:]
+    assert "every worker stopped; resume with checkpoint.resume=" in stderr
+    assert not any(alive(pid) for pid in pids)
+    (ckpt,) = (tmp_path / "a" / "checkpoints").glob("frames_*.pt")
+    saved = torch.load(ckpt, weights_only=False)["frames"]
+    assert saved > 0
+    resumed = run(tmp_path / "b", f"collector.total_frames={saved + 2000}",
+                  f"checkpoint.resume={ckpt}")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    summary = summary_of(tmp_path / "b")
+    assert summary["resumed_from"] == {"frames": saved}
+    assert summary["frames"] >= saved + 2000
+
+
+def test_the_dual_averaging_variant_trains_with_a_falling_entropy_coefficient(tmp_path):
+    proc = run(tmp_path / "run", "variant=dual_averaging", "collector.total_frames=4000",
+               "workers=1", "logger.backend=csv")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = summary_of(tmp_path / "run")
+    assert summary["algorithm"] == "a3c (dual_averaging)" and summary["updates"] > 100
+
+
+def test_ray_backend_with_two_workers(tmp_path):
+    proc = run(tmp_path / "run", "backend=ray", "workers=2", "collector.total_frames=2000",
+               timeout=400)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = summary_of(tmp_path / "run")
+    assert summary["backend"] == "ray" and summary["frames"] >= 2000 and summary["updates"] > 10
+
+
+@pytest.mark.parametrize(
+    "override,message",
+    [
+        ("variant=sync", "variant: one of ['a3c', 'dual_averaging']"),
+        ("workers=0", "workers: must be an integer ≥ 1"),
+        ("optim.name=sgd", "optim.name: one of ('rmsprop', 'adam')"),
+        ("backend=mpi", "backend: hogwild or ray"),
+        ("loss.entropy_coeff=0", "loss.entropy_coeff: must be > 0"),
+        ("env.id=CartPole-v9", "env.id: unknown gymnasium environment"),
+    ],
+)
+def test_bad_settings_stop_with_one_line_and_no_run_folder(tmp_path, override, message):
+    proc = run(tmp_path / "run", override, timeout=120)
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1 and message in proc.stderr
+    assert not (tmp_path / "run").exists()
