@@ -58,8 +58,8 @@ from torchrl_mirror.training import (
     WorkerPool,
     check,
     check_common,
-    evaluate_policy,
     load_checkpoint,
+    make_evaluator,
     run_recipe,
     save_checkpoint,
 )
@@ -184,7 +184,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
     actor, critic = build_models(cfg)
-    eval_env = make_env(cfg.env.id, cfg.eval.episodes, seed=cfg.seed + 10_000)
+    evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
+                              seed=cfg.seed + 10_000)  # exact ρ(π) on finite/... ids
 
     # shared parameters and shared optimizer statistics
     actor.share_memory()
@@ -226,7 +227,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         })
 
     if cfg.backend == "ray":
-        return train_ray(cfg, run, actor, critic, actor_optim, critic_optim, eval_env,
+        return train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate,
                          start_frames, curve, resumed_from)
 
     pool = WorkerPool(worker, cfg.workers, args=(
@@ -234,7 +235,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         shared_iterations, episode_returns))
     tracker = Tracker(run, algorithm=f"a3c ({cfg.variant})", env_id=cfg.env.id,
                       total_frames=cfg.collector.total_frames,
-                      evaluate=lambda: evaluate_policy(actor, eval_env, cfg.eval.max_steps),
+                      evaluate=evaluate,
                       eval_interval=cfg.eval.interval_frames,
                       logger_backend=cfg.logger.backend, frames=start_frames, curve=curve)
     last_checkpoint = start_frames
@@ -286,7 +287,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     return summary
 
 
-def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, eval_env, start_frames,
+def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, start_frames,
               curve, resumed_from) -> dict:
     """TorchRL's Ray collector (asynchronous: each batch from the weights a worker had)
     feeding one learner, which pushes its weights back after every update."""
@@ -303,7 +304,7 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, eval_env, star
     learner = Learner(cfg, actor, critic, actor_optim, critic_optim)
     tracker = Tracker(run, algorithm=f"a3c ({cfg.variant}, ray)", env_id=cfg.env.id,
                       total_frames=cfg.collector.total_frames,
-                      evaluate=lambda: evaluate_policy(actor, eval_env, cfg.eval.max_steps),
+                      evaluate=evaluate,
                       eval_interval=cfg.eval.interval_frames,
                       logger_backend=cfg.logger.backend, frames=start_frames, curve=curve)
     tracker.start()

@@ -47,8 +47,8 @@ from torchrl_mirror.training import (
     Tracker,
     check,
     check_common,
-    evaluate_policy,
     load_checkpoint,
+    make_evaluator,
     resolve_device,
     run_recipe,
     save_checkpoint,
@@ -99,16 +99,6 @@ def make_value_network(cfg: DictConfig, obs_dim: int):
         "tabular": lambda: IdentityFeatures(obs_dim),
     }[kind]()
     return linear_value_network(features)
-
-
-def exact_average_reward(actor, mdp) -> float:
-    """ρ(π) of the actor's policy on the known finite MDP (its evaluation)."""
-    from tensordict import TensorDict
-
-    eye = torch.eye(mdp.n_states)
-    with torch.no_grad():
-        logits = actor.module[0](TensorDict({"observation": eye}, [mdp.n_states]))["logits"]
-    return mdp.evaluate(torch.softmax(logits.double(), -1)).rho.item()
 
 
 def train(cfg: DictConfig, run: RunFolder) -> dict:
@@ -165,15 +155,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
 
     # 5. evaluation: exact ρ(π) on a finite MDP, else the deterministic policy on
     #    separate envs seeded seed + 10000
-    if mdp is not None:
-        def evaluate() -> float:
-            return exact_average_reward(actor, mdp)
-    else:
-        eval_env = make_env(cfg.env.id, cfg.eval.episodes, seed=cfg.seed + 10_000,
-                            device=device)
-
-        def evaluate() -> float:
-            return evaluate_policy(actor, eval_env, cfg.eval.max_steps)
+    evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
+                              seed=cfg.seed + 10_000, device=device)
 
     tracker = Tracker(run, algorithm="reps", env_id=cfg.env.id,
                       total_frames=cfg.collector.total_frames, evaluate=evaluate,

@@ -165,3 +165,19 @@ def test_kl_direction_script_compares_both_directions(tmp_path):
     )
     assert replot.returncode == 0, replot.stderr[-2000:]
     assert (out / "re" / "kl_direction.png").exists()
+
+
+def test_tensorboard_logger_records_every_evaluation(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    proc = run(tmp_path / "run", "collector.total_frames=4096", "eval.interval_frames=2048",
+               "logger.backend=tensorboard")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    (events,) = (tmp_path / "run").rglob("events.out.tfevents*")
+    accumulator = EventAccumulator(str(events.parent))
+    accumulator.Reload()
+    logged = [(e.step, e.value) for e in accumulator.Scalars("eval/return")]
+    curve = json.loads((tmp_path / "run" / "summary.json").read_text())["eval_curve"]
+    assert [step for step, _ in logged] == [frame for frame, _ in curve]
+    assert [round(v, 3) for _, v in logged] == [round(r, 3) for _, r in curve]
+    assert "train/kl" in accumulator.Tags()["scalars"]

@@ -4,7 +4,11 @@ atomic checkpoints, deterministic evaluation, summaries and learning curves."""
 from torchrl_mirror.training.checkpoint import load_checkpoint, save_checkpoint
 from torchrl_mirror.training.checks import check_common, resolve_device
 from torchrl_mirror.training.cli import ConfigError, check, run_recipe
-from torchrl_mirror.training.evaluation import evaluate_policy
+from torchrl_mirror.training.evaluation import (
+    evaluate_policy,
+    exact_average_reward,
+    make_evaluator,
+)
 from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve, frames_to_threshold
 from torchrl_mirror.training.tracker import LOGGER_BACKENDS, Tracker
@@ -18,6 +22,8 @@ __all__ = [
     "save_checkpoint",
     "load_checkpoint",
     "evaluate_policy",
+    "exact_average_reward",
+    "make_evaluator",
     "EvalCurve",
     "frames_to_threshold",
     "Tracker",

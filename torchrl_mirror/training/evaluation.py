@@ -7,7 +7,7 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-__all__ = ["evaluate_policy"]
+__all__ = ["evaluate_policy", "exact_average_reward", "make_evaluator"]
 
 
 @torch.no_grad()
@@ -33,3 +33,28 @@ def evaluate_policy(actor: TensorDictModule, env: EnvBase, max_steps: int) -> fl
             if finished.all():
                 break
     return returns.mean().item()
+
+
+@torch.no_grad()
+def exact_average_reward(actor: TensorDictModule, mdp) -> float:
+    """ρ(π) of the actor's softmax policy on a known finite MDP with one-hot observations:
+    the exact value a sampled evaluation would estimate."""
+    from tensordict import TensorDict
+
+    eye = torch.eye(mdp.n_states)
+    logits = actor.module[0](TensorDict({"observation": eye}, [mdp.n_states]))["logits"]
+    return mdp.evaluate(torch.softmax(logits.double(), -1)).rho.item()
+
+
+def make_evaluator(actor: TensorDictModule, env_id: str, episodes: int, max_steps: int,
+                   seed: int, device="cpu"):
+    """The recipes' evaluation: on ``finite/...`` ids the exact average reward ρ(π);
+    otherwise the deterministic policy's mean return over ``episodes`` separate envs
+    seeded ``seed`` (the protocol uses seed + 10000)."""
+    from torchrl_mirror.envs import is_finite, make_env, parse_finite_id
+
+    if is_finite(env_id):
+        mdp = parse_finite_id(env_id)
+        return lambda: exact_average_reward(actor, mdp)
+    eval_env = make_env(env_id, episodes, seed=seed, device=device)
+    return lambda: evaluate_policy(actor, eval_env, max_steps)
