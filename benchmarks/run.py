@@ -67,7 +67,10 @@ CLASSIC = {"CartPole-v1": ("config", ()), "Acrobot-v1": ("config", ("env.id=Acro
 OURS = {  # adding a recipe is one entry
     "trpo": Recipe("torchrl_mirror TRPO", "recipes/trpo/train.py", CLASSIC),
     "reps": Recipe("torchrl_mirror REPS", "recipes/reps/train.py", CLASSIC),
-    "a3c": Recipe("torchrl_mirror A3C", "recipes/a3c/train.py", CLASSIC),
+    "a3c": Recipe("torchrl_mirror A3C (2 Hogwild workers)", "recipes/a3c/train.py",
+                  {**CLASSIC, "Pendulum-v1": ("config", ("env.id=Pendulum-v1",))},
+                  common=("eval.interval_frames={interval}", "eval.episodes={episodes}",
+                          "threads=1", "logger.backend=none", "checkpoint.interval_frames=0")),
 }
 
 

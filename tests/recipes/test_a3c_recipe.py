@@ -130,3 +130,12 @@ def test_bad_settings_stop_with_one_line_and_no_run_folder(tmp_path, override, m
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and message in proc.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_atari_config_runs_the_seed_pixel_policy(tmp_path):
+    proc = run(tmp_path / "run", "--config-name", "config_atari", "collector.total_frames=200",
+               "workers=1", "eval.episodes=1", "eval.max_steps=50", timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    ckpt = sorted((tmp_path / "run" / "checkpoints").glob("*.pt"))[-1]
+    actor = torch.load(ckpt, weights_only=False)["actor"]
+    assert sum(v.numel() for v in actor.values()) == 4096 * 64 + 64 + 64 * 4 + 4  # 262,468
