@@ -3,7 +3,7 @@
 # and choose the run folder with hydra.run.dir=DIR (default outputs/a3c/<date_time>).
 
 seed: 0
-device: cpu                  # hogwild workers share CPU memory (backend=ray may use auto)
+device: cpu                  # the workers and the learner run on the CPU (shared memory)
 threads: 1                   # torch CPU threads of the parent (each worker uses one)
 
 backend: hogwild             # hogwild: torch.multiprocessing workers, lock-free updates
@@ -31,7 +31,7 @@ loss:
   gamma: 0.99
   estimator: nstep           # nstep: t_max-step returns (GAE with λ = 1) | gae
   gae_lambda: 0.95           # estimator=gae
-  entropy_coeff: 0.01        # β (variant=a3c)
+  entropy_coeff: 0.01        # β (variant=a3c; dual_averaging sets 1/η_k instead)
 
 dual_averaging:              # variant=dual_averaging
   schedule: linear           # η_k = scale · k (linear) | constant | geometric

@@ -1,6 +1,6 @@
 # A3C on a known finite MDP, evaluated exactly (ρ(π)), with tabular actor and critic:
-# where the two variants differ. With a fixed β, A3C's stationary point is the
-# β-regularized optimum; Neu et al.'s dual averaging lets the regularization vanish.
+# where the two variants differ. A3C keeps β fixed (and its iteration has no known
+# limit); Neu et al.'s dual averaging lets the regularization 1/η_k vanish.
 #   python recipes/a3c/train.py --config-name config_garnet variant=a3c
 #   python recipes/a3c/train.py --config-name config_garnet variant=dual_averaging
 defaults:

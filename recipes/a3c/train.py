@@ -60,6 +60,7 @@ from torchrl_mirror.training import (
     check_common,
     load_checkpoint,
     make_evaluator,
+    parameter_checksum,
     run_recipe,
     save_checkpoint,
 )
@@ -73,8 +74,8 @@ def check_config(cfg: DictConfig) -> None:
     check(cfg.backend in ("hogwild", "ray"), "backend", f"hogwild or ray, got {cfg.backend!r}")
     check(cfg.backend != "ray" or importlib.util.find_spec("ray") is not None, "backend",
           "ray is not installed (pip install 'torchrl-mirror[ray]')")
-    check(cfg.backend != "hogwild" or cfg.device != "cuda", "device",
-          "hogwild workers share CPU memory; use device=cpu or backend=ray")
+    check(cfg.device != "cuda", "device",
+          "the A3C workers share CPU memory and run on the CPU; use device=cpu or auto")
     check(isinstance(cfg.workers, int) and cfg.workers >= 1, "workers",
           f"must be an integer ≥ 1, got {cfg.workers}")
     check(cfg.variant in VARIANTS, "variant", f"one of {sorted(VARIANTS)}, got {cfg.variant!r}")
@@ -88,7 +89,7 @@ def check_config(cfg: DictConfig) -> None:
           f"nstep or gae, got {cfg.loss.estimator!r}")
     check(0 <= cfg.loss.gae_lambda <= 1, "loss.gae_lambda",
           f"must be in [0, 1], got {cfg.loss.gae_lambda}")
-    check(cfg.loss.entropy_coeff > 0, "loss.entropy_coeff",
+    check(cfg.variant != "a3c" or cfg.loss.entropy_coeff > 0, "loss.entropy_coeff",
           f"must be > 0, got {cfg.loss.entropy_coeff}")
     check(cfg.optim.name in OPTIMIZERS, "optim.name", f"one of {OPTIMIZERS}, got "
           f"{cfg.optim.name!r}")
@@ -120,7 +121,8 @@ class Learner:
 
     def __init__(self, cfg: DictConfig, actor, critic, actor_optim, critic_optim) -> None:
         self.cfg = cfg
-        self.entropy = ConditionalEntropyLoss(actor, coeff=cfg.loss.entropy_coeff)
+        beta = cfg.loss.entropy_coeff if cfg.variant == "a3c" else 1.0  # fix: set per step
+        self.entropy = ConditionalEntropyLoss(actor, coeff=beta)
         self.dual_averaging = DualAveraging(
             SurrogateLoss(actor, normalize_advantage=False), self.entropy,
             mode=VARIANTS[cfg.variant], inner_steps=cfg.dual_averaging.inner_steps,
@@ -131,16 +133,27 @@ class Learner:
         self.returns = GAE(gamma=cfg.loss.gamma, lmbda=lmbda, value_network=critic)
         self.critic, self.critic_loss, self.critic_optim = critic, CriticLoss(critic), critic_optim
 
-    def update(self, batch) -> dict:
+    def update(self, batch, global_step: int | None = None) -> dict:
+        """One update from a rollout. ``global_step`` is the dual-averaging k shared by
+        all workers (the schedule's η_k); ``None`` keeps this learner's own count."""
+        da = self.dual_averaging
+        if global_step is not None:
+            da.iteration = global_step
         soft = self.cfg.variant == "dual_averaging" and self.cfg.dual_averaging.soft_returns
-        if soft:  # the regularized reward r − (1/η_k) log π(a|s) of the next subproblem
-            coeff = 1.0 / self.dual_averaging.schedule(self.dual_averaging.iteration + 1)
+        if soft:  # the regularized reward r − α log π(a|s), α = 1/η_k of the next step
+            alpha = 1.0 / da.schedule(da.iteration + 1)
             reward = batch["next", "reward"]
-            batch["next", "reward"] = reward - coeff * batch["action_log_prob"].reshape(
-                reward.shape)
+            log_prob = batch["action_log_prob"].reshape(reward.shape)
+            batch["next", "reward"] = reward - alpha * log_prob
         with torch.no_grad():
-            self.returns(batch)  # "advantage", "value_target"
-        info = self.dual_averaging.step(batch)
+            self.returns(batch)  # "advantage", "value_target" (the soft value if soft)
+            if soft:
+                # The critic learns the soft value, which includes the current state's
+                # −α log π. The policy's advantage must not: the entropy loss already
+                # adds α∇H(π(·|s_t)) = E_a[∇log π · (−α log π)]. Adding α log π(a_t|s_t)
+                # back leaves the future states' entropy only.
+                batch["advantage"] = batch["advantage"] + alpha * log_prob
+        info = da.step(batch)
         loss = self.critic_loss(batch)["loss_critic"]
         self.critic_optim.zero_grad()
         loss.backward()
@@ -150,31 +163,49 @@ class Learner:
                 "entropy_coeff": float(info["entropy_coeff"]), "critic_loss": loss.item()}
 
 
-def worker(rank, control, cfg_dict, actor, critic, actor_optim, critic_optim, frames,
-           iterations, episode_returns) -> None:
+class SharedCounters:
+    """Per-worker slots in shared memory, written only by their worker and without locks:
+    a worker killed mid-write cannot leave a lock held (a lock in shared memory stays
+    taken when its holder dies, and would hang everyone who reads the counter)."""
+
+    def __init__(self, n_workers: int, frames: int = 0, updates: list[int] | None = None):
+        self.frames = mp.RawArray("q", n_workers)
+        self.updates = mp.RawArray("q", updates or [0] * n_workers)
+        self.episode_return = mp.RawArray("d", [float("nan")] * n_workers)
+        self.entropy_coeff = mp.RawArray("d", [float("nan")] * n_workers)
+        self.frames[0] = frames  # the frames before a resume, counted once
+
+    def total_frames(self) -> int:
+        return sum(self.frames)
+
+    def total_updates(self) -> int:
+        return sum(self.updates)
+
+
+def worker(rank, control, cfg_dict, actor, critic, actor_optim, critic_optim,
+           counters: SharedCounters) -> None:
     """A Hogwild worker: its own env and collector over the shared actor."""
     cfg = OmegaConf.create(cfg_dict)
     torch.set_num_threads(1)
-    seed = cfg.seed * 1000 + rank + 1
+    seed = cfg.seed * 1000 + rank + 1 + counters.total_frames()  # a resume does not replay
     torch.manual_seed(seed)
     env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed)
     learner = Learner(cfg, actor, critic, actor_optim, critic_optim)
-    learner.dual_averaging.iteration = iterations[rank]
     collector = Collector(env, actor, frames_per_batch=cfg.collector.t_max * cfg.env.num_envs,
                           total_frames=-1, auto_register_policy_transforms=False,
                           track_traj_ids=False)
     if not control.checkpoint():  # built: wait for the parent's start
         return
     for batch in collector:
-        if frames.value >= cfg.collector.total_frames:
+        if counters.total_frames() >= cfg.collector.total_frames:
             break
-        learner.update(batch)
-        with frames.get_lock():
-            frames.value += batch.numel()
-        iterations[rank] = learner.dual_averaging.iteration
+        info = learner.update(batch, global_step=counters.total_updates())
+        counters.frames[rank] += batch.numel()
+        counters.updates[rank] += 1
+        counters.entropy_coeff[rank] = info["entropy_coeff"]
         done = batch["next", "done"].squeeze(-1)
         if done.any():
-            episode_returns[rank] = batch["next", "episode_reward"][done].mean().item()
+            counters.episode_return[rank] = batch["next", "episode_reward"][done].mean().item()
         if not control.checkpoint():
             break
     collector.shutdown()
@@ -206,20 +237,20 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         load_shared_state_dict(critic_optim, state["critic_optimizer"])
         start_frames = state["frames"]
         curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
-        saved = state["iterations"]
-        iterations = [saved[r] if r < len(saved) else 0 for r in range(cfg.workers)]
-        resumed_from = {"frames": start_frames}
+        total_updates = sum(state["iterations"])  # k goes on from the global count
+        iterations = [total_updates] + [0] * (cfg.workers - 1)
+        resumed_from = {"frames": start_frames, "updates": total_updates,
+                        "actor_checksum": parameter_checksum(actor)}
         check(start_frames < cfg.collector.total_frames, "collector.total_frames",
               f"the checkpoint is already at {start_frames} frames")
 
-    frames = mp.Value("q", start_frames)
-    shared_iterations = mp.Array("q", iterations)
-    episode_returns = mp.Array("d", [float("nan")] * cfg.workers)
+    counters = SharedCounters(cfg.workers, start_frames, iterations)
 
     def checkpoint() -> Path:
-        return save_checkpoint(run.checkpoints / f"frames_{frames.value:010d}.pt", {
-            "frames": frames.value, "eval_curve": curve.points,
-            "iterations": list(shared_iterations),
+        frames = counters.total_frames()
+        return save_checkpoint(run.checkpoints / f"frames_{frames:010d}.pt", {
+            "frames": frames, "eval_curve": curve.points,
+            "iterations": list(counters.updates),
             "actor": actor.state_dict(), "critic": critic.state_dict(),
             "actor_optimizer": actor_optim.state_dict(),
             "critic_optimizer": critic_optim.state_dict(),
@@ -228,11 +259,10 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
 
     if cfg.backend == "ray":
         return train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate,
-                         start_frames, curve, resumed_from)
+                         start_frames, curve, resumed_from, sum(iterations))
 
     pool = WorkerPool(worker, cfg.workers, args=(
-        OmegaConf.to_container(cfg), actor, critic, actor_optim, critic_optim, frames,
-        shared_iterations, episode_returns))
+        OmegaConf.to_container(cfg), actor, critic, actor_optim, critic_optim, counters))
     tracker = Tracker(run, algorithm=f"a3c ({cfg.variant})", env_id=cfg.env.id,
                       total_frames=cfg.collector.total_frames,
                       evaluate=evaluate,
@@ -247,23 +277,26 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         pool.resume()
         while True:
             pool.raise_if_failed(timeout=0.2)  # wakes at once if a worker dies
-            finished = frames.value >= cfg.collector.total_frames or pool.all_finished()
-            due_checkpoint = (cfg.checkpoint.interval_frames
-                              and frames.value - last_checkpoint >= cfg.checkpoint.interval_frames)
-            returns = [r for r in episode_returns if r == r]
+            frames = counters.total_frames()
+            finished = frames >= cfg.collector.total_frames or pool.all_finished()
+            interval = cfg.checkpoint.interval_frames
+            due_checkpoint = interval and frames - last_checkpoint >= interval
+            returns = [r for r in counters.episode_return if r == r]
             postfix = {"train_return": sum(returns) / len(returns)} if returns else {}
-            if frames.value >= tracker.next_eval or finished or due_checkpoint:
+            if frames >= tracker.next_eval or finished or due_checkpoint:
                 with pool.paused():
-                    tracker.update(frames.value - tracker.frames, **postfix)
-                    tracker.log({"frames_per_s": tracker.fps})
+                    tracker.update(counters.total_frames() - tracker.frames, **postfix)
+                    coeffs = [c for c in counters.entropy_coeff if c == c]
+                    tracker.log({"frames_per_s": tracker.fps,
+                                 **({"entropy_coeff": coeffs[0]} if coeffs else {})})
                     if due_checkpoint:
                         checkpoint()
-                        last_checkpoint = frames.value
+                        last_checkpoint = counters.total_frames()
             else:
-                tracker.update(frames.value - tracker.frames, **postfix)
+                tracker.update(frames - tracker.frames, **postfix)
             if finished:
                 break
-    except WorkerError as err:
+    except (WorkerError, TimeoutError) as err:
         pool.stop()
         path = checkpoint()
         print(f"error: {err}; checkpoint {path}", file=sys.stderr)
@@ -271,16 +304,17 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     except KeyboardInterrupt:
         pool.stop()
         path = checkpoint()
-        print(f"interrupted at {frames.value} frames; every worker stopped; resume with "
-              f"checkpoint.resume={path}", file=sys.stderr)
+        print(f"interrupted at {counters.total_frames()} frames; every worker stopped; "
+              f"resume with checkpoint.resume={path}", file=sys.stderr)
         raise SystemExit(130) from None
     pool.stop()
-    checkpoint()
     summary = tracker.finish(title=f"A3C ({cfg.variant}, {cfg.workers} workers) on {cfg.env.id}",
                              workers=cfg.workers, backend=cfg.backend,
-                             updates=sum(shared_iterations),
-                             updates_per_worker=list(shared_iterations),
+                             updates=counters.total_updates(),
+                             updates_per_worker=list(counters.updates),
+                             entropy_coeff_per_worker=list(counters.entropy_coeff),
                              resumed_from=resumed_from)
+    checkpoint()  # after the final evaluation, so the checkpoint's curve has it
     print(f"final eval return {summary['final_eval_return']:.1f} "
           f"(best {summary['best_eval_return']:.1f}) after {summary['frames']} frames; "
           f"run folder {run.path}")
@@ -288,41 +322,68 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
 
 
 def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, start_frames,
-              curve, resumed_from) -> dict:
+              curve, resumed_from, start_updates) -> dict:
     """TorchRL's Ray collector (asynchronous: each batch from the weights a worker had)
-    feeding one learner, which pushes its weights back after every update."""
+    feeding one learner, which pushes its weights back after every update. A failing
+    collector or Ctrl-C ends the run with a checkpoint, as with the Hogwild workers."""
     import ray
 
     if not ray.is_initialized():
         ray.init(log_to_driver=False, include_dashboard=False)
     collector = Collector(
-        partial(make_env, cfg.env.id, cfg.env.num_envs, cfg.seed), actor, backend="ray",
+        partial(make_env, cfg.env.id, cfg.env.num_envs), actor, backend="ray",
         num_collectors=cfg.workers, sync=False,
         frames_per_batch=cfg.collector.t_max * cfg.env.num_envs,
         total_frames=cfg.collector.total_frames - start_frames,
     )
+    collector.set_seed(cfg.seed + start_frames)  # distinct seeds per remote collector
     learner = Learner(cfg, actor, critic, actor_optim, critic_optim)
+    learner.dual_averaging.iteration = start_updates
     tracker = Tracker(run, algorithm=f"a3c ({cfg.variant}, ray)", env_id=cfg.env.id,
-                      total_frames=cfg.collector.total_frames,
-                      evaluate=evaluate,
+                      total_frames=cfg.collector.total_frames, evaluate=evaluate,
                       eval_interval=cfg.eval.interval_frames,
                       logger_backend=cfg.logger.backend, frames=start_frames, curve=curve)
+
+    def checkpoint() -> Path:
+        return save_checkpoint(run.checkpoints / f"frames_{tracker.frames:010d}.pt", {
+            "frames": tracker.frames, "eval_curve": tracker.curve.points,
+            "iterations": [learner.dual_averaging.iteration],
+            "actor": actor.state_dict(), "critic": critic.state_dict(),
+            "actor_optimizer": actor_optim.state_dict(),
+            "critic_optimizer": critic_optim.state_dict(),
+            "config": OmegaConf.to_container(cfg),
+        })
+
     tracker.start()
-    for batch in collector:
-        learner.update(batch)
-        collector.update_policy_weights_()
-        tracker.update(batch.numel())
+    last_checkpoint = start_frames
+    try:
+        for batch in collector:
+            learner.update(batch)
+            collector.update_policy_weights_()
+            tracker.update(batch.numel())
+            interval = cfg.checkpoint.interval_frames
+            if interval and tracker.frames - last_checkpoint >= interval:
+                checkpoint()
+                last_checkpoint = tracker.frames
+    except KeyboardInterrupt:
+        collector.shutdown()
+        path = checkpoint()
+        print(f"interrupted at {tracker.frames} frames; every worker stopped; resume with "
+              f"checkpoint.resume={path}", file=sys.stderr)
+        raise SystemExit(130) from None
+    except Exception as err:  # a Ray actor died or raised: report it, keep the model
+        collector.shutdown()
+        path = checkpoint()
+        print(f"error: a Ray worker failed: {type(err).__name__}: {str(err)[:300]}; "
+              f"checkpoint {path}", file=sys.stderr)
+        raise SystemExit(1) from None
     collector.shutdown()
-    save_checkpoint(run.checkpoints / f"frames_{tracker.frames:010d}.pt", {
-        "frames": tracker.frames, "eval_curve": tracker.curve.points,
-        "iterations": [learner.dual_averaging.iteration],
-        "actor": actor.state_dict(), "critic": critic.state_dict(),
-        "actor_optimizer": actor_optim.state_dict(),
-        "critic_optimizer": critic_optim.state_dict(), "config": OmegaConf.to_container(cfg),
-    })
-    return tracker.finish(title=f"A3C ({cfg.variant}, Ray, {cfg.workers} workers) on "
-                                f"{cfg.env.id}", workers=cfg.workers, backend="ray",
-                          updates=learner.dual_averaging.iteration, resumed_from=resumed_from)
+    summary = tracker.finish(title=f"A3C ({cfg.variant}, Ray, {cfg.workers} workers) on "
+                                   f"{cfg.env.id}", workers=cfg.workers, backend="ray",
+                             updates=learner.dual_averaging.iteration,
+                             resumed_from=resumed_from)
+    checkpoint()
+    return summary
 
 
 if __name__ == "__main__":

@@ -49,6 +49,7 @@ from torchrl_mirror.training import (
     check_common,
     load_checkpoint,
     make_evaluator,
+    parameter_checksum,
     resolve_device,
     run_recipe,
     save_checkpoint,
@@ -76,6 +77,8 @@ def check_config(cfg: DictConfig) -> None:
           f"bellman or returns, got {cfg.loss.form!r}")
     check(cfg.loss.next_value in ("sample", "state_action_mean"), "loss.next_value",
           f"sample or state_action_mean, got {cfg.loss.next_value!r}")
+    check(cfg.loss.form == "bellman" or cfg.loss.next_value == "sample", "loss.next_value",
+          "state_action_mean averages r + γV(s'); it needs loss.form=bellman")
     check(0 < cfg.loss.discount <= 1, "loss.discount",
           f"must be in (0, 1], got {cfg.loss.discount}")
     for key in ("dual_iterations", "dual_rounds", "fit_steps", "fit_lr"):
@@ -136,12 +139,17 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         state = load_checkpoint(cfg.checkpoint.resume)
         actor.load_state_dict(state["actor"])
         dual.load_state_dict(state["dual"])
+        dual.epsilon.fill_(cfg.loss.epsilon)  # this run's settings, not the checkpoint's
+        settings = reps.config
         reps.load_state_dict(state["mirror_descent"])
+        reps.config = settings
         frames, iteration = state["frames"], state["iteration"]
         curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
         diagnostics = state["diagnostics"]
         torch.set_rng_state(state["rng"])
-        resumed_from = {"frames": frames, "iteration": iteration}
+        resumed_from = {"frames": frames, "iteration": iteration,
+                        "actor_checksum": parameter_checksum(actor)}
+        env.set_seed(cfg.seed + frames)  # a resumed run does not replay the first batches
         check(frames < cfg.collector.total_frames, "collector.total_frames",
               f"the checkpoint is already at {frames} frames")
 

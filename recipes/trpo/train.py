@@ -42,6 +42,7 @@ from torchrl_mirror.training import (
     check,
     evaluate_policy,
     load_checkpoint,
+    parameter_checksum,
     run_recipe,
     save_checkpoint,
 )
@@ -102,12 +103,6 @@ def check_config(cfg: DictConfig) -> None:
     if cfg.checkpoint.resume is not None:
         check(Path(cfg.checkpoint.resume).exists(), "checkpoint.resume",
               f"no such file or folder {cfg.checkpoint.resume!r}")
-
-
-def parameter_checksum(module: torch.nn.Module) -> float:
-    """Σ_i (i + 1) · Σ θ_i in float64: equal for identical parameters, recorded on resume."""
-    return sum((i + 1) * p.detach().double().sum().item()
-               for i, p in enumerate(module.parameters()))
 
 
 def train(cfg: DictConfig, run: RunFolder) -> dict:

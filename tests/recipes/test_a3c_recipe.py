@@ -94,8 +94,13 @@ def test_ctrl_c_stops_every_worker_and_leaves_a_resumable_checkpoint(tmp_path):
                   f"checkpoint.resume={ckpt}")
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     summary = summary_of(tmp_path / "b")
-    assert summary["resumed_from"] == {"frames": saved}
+    state = torch.load(ckpt, weights_only=False)
+    expected = sum((i + 1) * v.double().sum().item()
+                   for i, v in enumerate(state["actor"].values()))
+    assert summary["resumed_from"] == {"frames": saved, "updates": sum(state["iterations"]),
+                                       "actor_checksum": expected}
     assert summary["frames"] >= saved + 2000
+    assert summary["updates"] > sum(state["iterations"])  # it trained on from there
 
 
 def test_the_dual_averaging_variant_trains_with_a_falling_entropy_coefficient(tmp_path):
@@ -104,6 +109,9 @@ def test_the_dual_averaging_variant_trains_with_a_falling_entropy_coefficient(tm
     assert proc.returncode == 0, proc.stderr[-2000:]
     summary = summary_of(tmp_path / "run")
     assert summary["algorithm"] == "a3c (dual_averaging)" and summary["updates"] > 100
+    # 1/η_k with η_k = 10 k and k the global update count: from 0.1 down to 1/(10 k)
+    (coeff,) = summary["entropy_coeff_per_worker"]
+    assert coeff == pytest.approx(1 / (10 * summary["updates"]), rel=1e-6)
 
 
 def test_ray_backend_with_two_workers(tmp_path):

@@ -65,12 +65,33 @@ def test_resume_continues_from_the_checkpoint(tmp_path):
                  f"checkpoint.resume={tmp_path / 'a' / 'checkpoints'}")
     assert second.returncode == 0, second.stderr[-2000:]
     a, b = summary_of(tmp_path / "a"), summary_of(tmp_path / "b")
-    assert b["resumed_from"] == {"frames": 8192, "iteration": 2} and b["frames"] == 16384
+    start = torch.load(tmp_path / "a" / "checkpoints" / "iteration_000002.pt",
+                       weights_only=False)
+    expected = sum((i + 1) * v.double().sum().item()
+                   for i, v in enumerate(start["actor"].values()))
+    # right after loading, the actor had exactly the checkpoint's parameters
+    assert b["resumed_from"] == {"frames": 8192, "iteration": 2, "actor_checksum": expected}
+    assert b["frames"] == 16384
     assert b["eval_curve"][: len(a["eval_curve"])] == a["eval_curve"]
     assert b["diagnostics"][:2] == a["diagnostics"]
+    # and it went on from there: the next evaluation is not back at the start
+    assert b["eval_curve"][len(a["eval_curve"])][1] > a["eval_curve"][-1][1] - 0.05
+    assert a["eval_curve"][-1][1] > a["eval_curve"][0][1] + 0.1
     saved = torch.load(tmp_path / "b" / "checkpoints" / "iteration_000004.pt",
                        weights_only=False)
     assert saved["mirror_descent"]["iteration"] == 4
+
+
+def test_resume_uses_this_runs_epsilon_not_the_checkpoints(tmp_path):
+    common = ("--config-name", "config_riverswim", "logger.backend=none")
+    first = run(tmp_path / "a", *common, "collector.total_frames=4096")
+    assert first.returncode == 0, first.stderr[-2000:]
+    second = run(tmp_path / "b", *common, "collector.total_frames=8192", "loss.epsilon=0.2",
+                 f"checkpoint.resume={tmp_path / 'a' / 'checkpoints'}")
+    assert second.returncode == 0, second.stderr[-2000:]
+    rows = summary_of(tmp_path / "b")["diagnostics"]
+    assert rows[0]["epsilon"] == 0.5 and rows[-1]["epsilon"] == pytest.approx(0.2)
+    assert rows[-1]["kl"] <= 0.2 * 1.1
 
 
 @pytest.mark.parametrize(
@@ -82,10 +103,12 @@ def test_resume_continues_from_the_checkpoint(tmp_path):
         ("env.id=finite/RiverSwim", "env.id: unknown finite MDP 'finite/RiverSwim'"),
         ("env.id=ALE/Breakout-v5", "env.id: the REPS recipe has no pixel config"),
         ("loss.next_value=mean", "loss.next_value: sample or state_action_mean"),
+        ("loss.form=returns loss.next_value=state_action_mean",
+         "loss.next_value: state_action_mean averages"),
     ],
 )
 def test_bad_settings_stop_with_one_line_and_no_run_folder(tmp_path, override, message):
-    proc = run(tmp_path / "run", override, timeout=120)
+    proc = run(tmp_path / "run", *override.split(), timeout=120)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [f"error: {proc.stderr.strip()[7:]}"]
     assert message in proc.stderr

@@ -429,11 +429,19 @@ class MirrorDescent:
             )
         weights = extras.weights
         action = flat.get(self.surrogate.tensor_keys.action)
+        params = _actor_parameters(self.surrogate)
+        theta_old = parameters_to_vector(params).detach().clone()
         nll = torch.tensor(float("nan"))
         for _ in range(self.config.fit_steps):
             dist = self.surrogate.current_dist(flat)
             log_prob = self.surrogate.per_state(dist.log_prob(action), flat)
             nll = -(weights.to(log_prob.dtype) * log_prob).sum()
+            if not torch.isfinite(nll):  # never hand a NaN policy to the collector
+                vector_to_parameters(theta_old, params)
+                raise FloatingPointError(
+                    "MirrorDescent(closed_form): the weighted maximum-likelihood fit became "
+                    "non-finite; the policy was restored; lower fit_lr"
+                )
             self.optimizer.zero_grad()
             nll.backward()
             self.optimizer.step()

@@ -1,7 +1,11 @@
 """Plumbing every recipe shares: the command line, config checks, the run folder,
 atomic checkpoints, deterministic evaluation, summaries and learning curves."""
 
-from torchrl_mirror.training.checkpoint import load_checkpoint, save_checkpoint
+from torchrl_mirror.training.checkpoint import (
+    load_checkpoint,
+    parameter_checksum,
+    save_checkpoint,
+)
 from torchrl_mirror.training.checks import check_common, resolve_device
 from torchrl_mirror.training.cli import ConfigError, check, run_recipe
 from torchrl_mirror.training.evaluation import (
@@ -21,6 +25,7 @@ __all__ = [
     "RunFolder",
     "save_checkpoint",
     "load_checkpoint",
+    "parameter_checksum",
     "evaluate_policy",
     "exact_average_reward",
     "make_evaluator",

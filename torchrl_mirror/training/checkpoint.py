@@ -9,7 +9,7 @@ import torch
 
 from torchrl_mirror.training.run_folder import atomic_write_bytes
 
-__all__ = ["save_checkpoint", "load_checkpoint"]
+__all__ = ["save_checkpoint", "load_checkpoint", "parameter_checksum"]
 
 _FORMAT = "torchrl_mirror.checkpoint/1"
 
@@ -44,3 +44,10 @@ def load_checkpoint(path: str | Path, setting: str = "checkpoint.resume") -> dic
     if not isinstance(state, dict) or state.get("format") != _FORMAT:
         raise ConfigError(f"{setting}: {str(path)!r} is not a torchrl_mirror checkpoint")
     return state
+
+
+def parameter_checksum(module: torch.nn.Module) -> float:
+    """Σ_i (i + 1) · Σ θ_i over the parameters in float64: equal for identical parameters.
+    Recipes record it right after loading a checkpoint, so a test can check the resume."""
+    return sum((i + 1) * p.detach().double().sum().item()
+               for i, p in enumerate(module.parameters()))

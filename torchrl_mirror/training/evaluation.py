@@ -41,9 +41,10 @@ def exact_average_reward(actor: TensorDictModule, mdp) -> float:
     the exact value a sampled evaluation would estimate."""
     from tensordict import TensorDict
 
-    eye = torch.eye(mdp.n_states)
-    logits = actor.module[0](TensorDict({"observation": eye}, [mdp.n_states]))["logits"]
-    return mdp.evaluate(torch.softmax(logits.double(), -1)).rho.item()
+    device = next(actor.parameters()).device
+    eye = torch.eye(mdp.n_states, device=device)
+    logits = actor.module[0](TensorDict({"observation": eye}, [mdp.n_states], device=device))
+    return mdp.evaluate(torch.softmax(logits["logits"].double().cpu(), -1)).rho.item()
 
 
 def make_evaluator(actor: TensorDictModule, env_id: str, episodes: int, max_steps: int,
