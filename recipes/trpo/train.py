@@ -31,7 +31,7 @@ from torchrl.collectors import Collector
 from torchrl.objectives.value import GAE
 from torchrl.record.loggers import get_logger
 
-from torchrl_mirror.envs import VineSampler, check_env_id, is_atari, make_env
+from torchrl_mirror.envs import VineSampler, check_env_id, make_env
 from torchrl_mirror.models import ACTIVATIONS, make_actor, make_critic
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, SurrogateLoss
 from torchrl_mirror.optim import MirrorDescent
@@ -67,8 +67,6 @@ def check_config(cfg: DictConfig) -> None:
     check(cfg.sampling in ("single_path", "vine"), "sampling",
           f"single_path or vine, got {cfg.sampling!r}")
     if cfg.sampling == "vine":
-        check(not is_atari(cfg.env.id), "sampling",
-              "vine is implemented for classic-control envs in this version, not ALE/...")
         for key in ("n_states", "rollout_length", "stride"):
             check(isinstance(cfg.vine[key], int) and cfg.vine[key] >= 1, f"vine.{key}",
                   f"must be an integer ≥ 1, got {cfg.vine[key]!r}")

@@ -181,3 +181,14 @@ def test_tensorboard_logger_records_every_evaluation(tmp_path):
     assert [step for step, _ in logged] == [frame for frame, _ in curve]
     assert [round(v, 3) for _, v in logged] == [round(r, 3) for _, r in curve]
     assert "train/kl" in accumulator.Tags()["scalars"]
+
+
+def test_vine_on_breakout_takes_a_step_with_the_seed_policy(tmp_path):
+    proc = run(tmp_path / "run", "--config-name", "config_atari", "sampling=vine",
+               "vine.n_states=2", "vine.rollout_length=3", "vine.stride=2",
+               "collector.frames_per_batch=8", "collector.total_frames=8", "env.num_envs=8",
+               "eval.episodes=1", "eval.max_steps=20", small=False, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["algorithm"] == "trpo (forward KL, vine)"
+    assert summary["frames"] == 2 * (2 + 4 * 3)  # trunk + every action's branch

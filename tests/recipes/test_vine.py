@@ -55,3 +55,43 @@ def test_vine_rejects_what_it_cannot_do():
         VineSampler("Pendulum-v1", actor)
     with pytest.raises(ValueError, match="vine.n_states"):
         VineSampler("CartPole-v1", actor, n_states=0)
+
+
+def test_an_ale_snapshot_restores_into_another_emulator_with_its_rng():
+    """Vine branches on Atari run in separate emulators: a state cloned in one and
+    restored in another (sticky-action RNG included) replays identically."""
+    import ale_py
+
+    gym.register_envs(ale_py)
+    source = gym.make("ALE/Breakout-v5", repeat_action_probability=0.25)
+    source.reset(seed=0)
+    for action in [1, 2, 2, 3]:
+        source.step(action)
+    snapshot = _Snapshot(source)
+    other = gym.make("ALE/Breakout-v5", repeat_action_probability=0.25)
+    other.reset(seed=123)  # a different emulator with a different RNG
+    actions = [1, 3, 3, 2, 2, 0, 1, 3, 2, 2]
+    runs = []
+    for target in (None, other):
+        env = snapshot.restore(into=target)
+        runs.append([np.asarray(env.step(a)[0]).copy() for a in actions])
+    assert all(np.array_equal(x, y) for x, y in zip(*runs, strict=True))
+
+
+def test_atari_vine_sees_the_seed_pipeline_and_shares_random_numbers():
+    from torchrl_mirror.envs import make_env
+
+    torch.manual_seed(0)
+    actor = make_actor(64 * 64, OneHot(4), [8])
+    vine = VineSampler("ALE/Breakout-v5", actor, n_states=2, rollout_length=4, stride=2, seed=0)
+    batch = vine.sample()
+    assert batch["observation"].shape == (2, 4096) and batch["advantage_per_action"].shape == (2, 4)
+    # the branches' observations come from the same TorchRL pipeline as make_env's
+    start = make_env("ALE/Breakout-v5", 1, seed=0).reset()["observation"][0]
+    raw, _ = gym.make("ALE/Breakout-v5").reset(seed=0)
+    assert torch.allclose(torch.as_tensor(vine._observe(raw[None])[0]), start, atol=1e-6)
+    # two samplers with the same seed and actor give the same batch (common random numbers)
+    again = VineSampler("ALE/Breakout-v5", actor, n_states=2, rollout_length=4, stride=2,
+                        seed=0).sample()
+    assert torch.equal(batch["q_values"], again["q_values"])
+    assert torch.equal(batch["observation"], again["observation"])

@@ -3,7 +3,9 @@ tried from each, short rollouts from restored simulator states with common rando
 
 1. **Trunk.** The policy runs for ``n_states · stride`` steps; every ``stride``-th state
    joins the rollout set, with a snapshot of the simulator (ALE ``cloneState`` with its
-   RNG; a deep copy of a classic-control env).
+   RNG, restored into one emulator per branch; a deep copy of a classic-control env).
+   ALE frames pass through the seed's pipeline (TorchRL's ToTensorImage → GrayScale →
+   Resize(64) → flatten, as in ``make_env``) before the policy sees them.
 2. **Branches.** From each snapshot, every action a is taken once, then the policy for
    ``rollout_length − 1`` more steps. All branches of one state share their random numbers
    (the same generator seed for the policy, the same simulator RNG state), so the
@@ -36,6 +38,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
+from torchrl.envs import Compose, FlattenObservation, GrayScale, Resize, ToTensorImage
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_mirror.envs.gym import check_env_id, is_atari
@@ -54,11 +57,25 @@ class _Snapshot:
         else:
             self.kind, self.state = "copy", copy.deepcopy(env)
 
-    def restore(self) -> gym.Env:
+    def restore(self, into: gym.Env | None = None) -> gym.Env:
+        """The simulator in the saved state: ``into`` (another env of the same ALE game,
+        so that branches run side by side) or the original env for ALE; a fresh deep
+        copy for classic control."""
         if self.kind == "ale":
-            self.env.unwrapped.ale.restoreState(self.state)
-            return self.env
+            target = into if into is not None else self.env
+            target.unwrapped.ale.restoreState(self.state)
+            return target
         return copy.deepcopy(self.state)
+
+
+def _atari_pipeline(image_size: int):
+    """The seed's pixel pipeline as TorchRL transforms, the same as ``make_env``'s."""
+    return Compose(
+        ToTensorImage(in_keys=["observation"]),
+        GrayScale(in_keys=["observation"]),
+        Resize(image_size, image_size, in_keys=["observation"]),
+        FlattenObservation(-3, -1, in_keys=["observation"]),
+    )
 
 
 class VineSampler:
@@ -86,11 +103,6 @@ class VineSampler:
         **make_kwargs,
     ) -> None:
         check_env_id(env_id)
-        if is_atari(env_id):
-            raise ValueError(
-                "VineSampler: Atari needs the pixel pipeline on raw frames, which this "
-                "version does not apply to branches; use a classic-control env"
-            )
         for name, value in (("n_states", n_states), ("rollout_length", rollout_length),
                             ("stride", stride)):
             if not (isinstance(value, int) and value >= 1):
@@ -98,11 +110,18 @@ class VineSampler:
         self.env_id, self.actor = env_id, actor
         self.n_states, self.rollout_length, self.stride = n_states, rollout_length, stride
         self.gamma, self.seed = float(gamma), int(seed)
+        self.atari = is_atari(env_id)
+        if self.atari:  # make_env's settings: frame skip 4, sticky actions 0.25
+            make_kwargs = {"frameskip": 4, "repeat_action_probability": 0.25, **make_kwargs}
+            self._pipeline = _atari_pipeline(make_kwargs.pop("image_size", 64))
+        self._make_kwargs = make_kwargs
         self._trunk = gym.make(env_id, **make_kwargs)
         if not isinstance(self._trunk.action_space, gym.spaces.Discrete):
             raise ValueError(f"VineSampler: {env_id} has no discrete action space")
         self.n_actions = int(self._trunk.action_space.n)
-        self._obs, _ = self._trunk.reset(seed=seed)
+        self._branch_envs: list[gym.Env] = []  # ALE: one emulator per branch, reused
+        raw, _ = self._trunk.reset(seed=seed)
+        self._obs = self._observe(raw[None])[0]
         self._calls = 0
         self.last_frames = 0
 
@@ -111,6 +130,26 @@ class VineSampler:
         """At most this many env steps per :meth:`sample` (trunk plus all branches; a
         branch that terminates early takes fewer, see ``last_frames``)."""
         return self.n_states * (self.stride + self.n_actions * self.rollout_length)
+
+    def _observe(self, raw: np.ndarray) -> np.ndarray:
+        """Observations as the policy sees them: float32, and for ALE the seed's 64×64
+        grayscale pipeline applied to the raw RGB frames [B, 210, 160, 3]."""
+        if not self.atari:
+            return np.asarray(raw, dtype=np.float32)
+        td = TensorDict({"observation": torch.as_tensor(np.asarray(raw))}, [len(raw)])
+        return self._pipeline(td)["observation"].numpy()
+
+    def _branches(self, snapshots: list[_Snapshot]) -> list[gym.Env]:
+        """N·A simulators, each branch of state i restored from snapshot i."""
+        A = self.n_actions
+        if not self.atari:
+            return [snapshots[i].restore() for i in range(len(snapshots)) for _ in range(A)]
+        while len(self._branch_envs) < len(snapshots) * A:
+            env = gym.make(self.env_id, **self._make_kwargs)
+            env.reset(seed=self.seed + len(self._branch_envs) + 1)
+            self._branch_envs.append(env)
+        return [snapshots[j // A].restore(into=env)
+                for j, env in enumerate(self._branch_envs[: len(snapshots) * A])]
 
     def _policy(self, obs: np.ndarray, generator: torch.Generator):
         """Logits and sampled one-hot actions for a batch of observations."""
@@ -131,17 +170,19 @@ class VineSampler:
         for _ in range(self.n_states):
             for _ in range(self.stride):
                 _, action = self._policy(self._obs[None], generator)
-                self._obs, _, terminated, truncated, _ = self._trunk.step(int(action[0]))
+                raw, _, terminated, truncated, _ = self._trunk.step(int(action[0]))
                 if terminated or truncated:
-                    self._obs, _ = self._trunk.reset()
-            observations.append(np.asarray(self._obs, dtype=np.float32).copy())
+                    raw, _ = self._trunk.reset()
+                self._obs = self._observe(raw[None])[0]
+            observations.append(self._obs.copy())
             snapshots.append(_Snapshot(self._trunk))
         # 2. branches: every (state, action), in lockstep, common random numbers per state
         A, N, H = self.n_actions, self.n_states, self.rollout_length
-        branches = [snapshots[i].restore() for i in range(N) for _ in range(A)]
+        branches = self._branches(snapshots)
         q = np.zeros(N * A)
         alive = np.ones(N * A, dtype=bool)
         obs = np.zeros((N * A, *np.shape(observations[0])), dtype=np.float32)
+        # (the first branch step overwrites it; later steps read the branches' frames)
         steps, discount = N * self.stride, 1.0
         for t in range(H):
             if t == 0:
@@ -153,15 +194,19 @@ class VineSampler:
                 cdf = torch.softmax(logits, -1).reshape(N, A, A).cumsum(-1)
                 u = torch.rand(N, 1, 1, generator=generator)
                 actions = (cdf < u).sum(-1).clamp(max=A - 1).reshape(-1).numpy()
+            raws, stepped = [], []
             for j, env in enumerate(branches):
                 if not alive[j]:
                     continue
                 o, r, terminated, truncated, _ = env.step(int(actions[j]))
                 steps += 1
                 q[j] += discount * r
-                obs[j] = o
+                raws.append(o)
+                stepped.append(j)
                 if terminated or truncated:
                     alive[j] = False
+            if stepped:
+                obs[stepped] = self._observe(np.stack(raws))
             discount *= self.gamma
             if not alive.any():
                 break
