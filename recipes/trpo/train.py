@@ -19,19 +19,16 @@ checkpoints/ to the run folder (hydra.run.dir=DIR to choose it).
 from __future__ import annotations
 
 import importlib.util
-import time
 from functools import partial
 from pathlib import Path
 
 import ale_py  # noqa: F401  (registers ALE/... envs, also in spawned workers)
 import torch
-import tqdm
 from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
 from torchrl.objectives.value import GAE
-from torchrl.record.loggers import get_logger
 
-from torchrl_mirror.envs import VineSampler, check_env_id, make_env
+from torchrl_mirror.envs import VineSampler, make_env
 from torchrl_mirror.models import ACTIVATIONS, make_actor, make_critic
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, SurrogateLoss
 from torchrl_mirror.optim import MirrorDescent
@@ -39,10 +36,13 @@ from torchrl_mirror.training import (
     ConfigError,
     EvalCurve,
     RunFolder,
+    Tracker,
     check,
-    evaluate_policy,
+    check_common,
     load_checkpoint,
+    make_evaluator,
     parameter_checksum,
+    resolve_device,
     run_recipe,
     save_checkpoint,
 )
@@ -50,20 +50,7 @@ from torchrl_mirror.training import (
 
 def check_config(cfg: DictConfig) -> None:
     """Every setting that can be checked before any work, with a message naming it."""
-    check(cfg.device in ("auto", "cpu", "cuda"), "device",
-          f"auto, cpu or cuda, got {cfg.device!r}")
-    check(cfg.device != "cuda" or torch.cuda.is_available(), "device", "cuda is not available")
-    check(isinstance(cfg.threads, int) and cfg.threads >= 1, "threads", "must be an integer ≥ 1")
-    try:
-        check_env_id(cfg.env.id)
-    except ValueError as err:
-        raise ConfigError(str(err)) from None
-    check(cfg.env.num_envs >= 1, "env.num_envs", f"must be ≥ 1, got {cfg.env.num_envs}")
-    fpb = cfg.collector.frames_per_batch
-    check(fpb >= cfg.env.num_envs and fpb % cfg.env.num_envs == 0, "collector.frames_per_batch",
-          f"must be a positive multiple of env.num_envs={cfg.env.num_envs}, got {fpb}")
-    check(cfg.collector.total_frames >= fpb, "collector.total_frames",
-          f"must be ≥ collector.frames_per_batch={fpb}, got {cfg.collector.total_frames}")
+    check_common(cfg)
     check(cfg.sampling in ("single_path", "vine"), "sampling",
           f"single_path or vine, got {cfg.sampling!r}")
     if cfg.sampling == "vine":
@@ -72,6 +59,7 @@ def check_config(cfg: DictConfig) -> None:
                   f"must be an integer ≥ 1, got {cfg.vine[key]!r}")
     check(cfg.collector.backend in ("local", "ray"), "collector.backend",
           f"local or ray, got {cfg.collector.backend!r}")
+    fpb = cfg.collector.frames_per_batch
     if cfg.collector.backend == "ray":
         check(importlib.util.find_spec("ray") is not None, "collector.backend",
               "ray is not installed (pip install 'torchrl-mirror[ray]')")
@@ -93,25 +81,15 @@ def check_config(cfg: DictConfig) -> None:
     check(cfg.optim.cg_damping >= 0, "optim.cg_damping", f"must be ≥ 0, got {cfg.optim.cg_damping}")
     check(0 < cfg.optim.backtrack_ratio < 1, "optim.backtrack_ratio",
           f"must be in (0, 1), got {cfg.optim.backtrack_ratio}")
-    check(cfg.eval.interval_frames > 0 and cfg.eval.episodes >= 1 and cfg.eval.max_steps >= 1,
-          "eval", "interval_frames, episodes and max_steps must be positive")
-    check(cfg.logger.backend in ("csv", "tensorboard", "none"), "logger.backend",
-          f"csv, tensorboard or none, got {cfg.logger.backend!r}")
-    check(cfg.checkpoint.interval >= 0, "checkpoint.interval", "must be ≥ 0")
-    if cfg.checkpoint.resume is not None:
-        check(Path(cfg.checkpoint.resume).exists(), "checkpoint.resume",
-              f"no such file or folder {cfg.checkpoint.resume!r}")
 
 
 def train(cfg: DictConfig, run: RunFolder) -> dict:
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
-    device = torch.device("cuda" if cfg.device == "auto" and torch.cuda.is_available()
-                          else "cpu" if cfg.device == "auto" else cfg.device)
+    device = resolve_device(cfg.device)
 
     # 1. environments: training copies, and separate evaluation copies seeded seed + 10000
     env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device)
-    eval_env = make_env(cfg.env.id, cfg.eval.episodes, seed=cfg.seed + 10_000, device=device)
     obs_dim = env.observation_spec["observation"].shape[-1]
 
     # 2. policy and value networks
@@ -163,8 +141,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             "config": OmegaConf.to_container(cfg),
         })
 
-    # 6. sampling (single path: TorchRL's collector; vine: rollout set + branches),
-    #    logger, progress bar
+    # 6. sampling (single path: TorchRL's collector; vine: rollout set + branches), and
+    #    the run's tracker: progress bar, logger, evaluation (exact ρ on finite/... ids)
     if cfg.sampling == "vine":
         vine = VineSampler(cfg.env.id, actor, n_states=cfg.vine.n_states,
                            rollout_length=cfg.vine.rollout_length, stride=cfg.vine.stride,
@@ -197,27 +175,20 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             auto_register_policy_transforms=False, track_traj_ids=False,
         )
         batches = iter(collector)
-    logger = None
-    if cfg.logger.backend != "none":
-        logger = get_logger(cfg.logger.backend, logger_name=str(run.path), experiment_name="trpo")
-    progress = tqdm.tqdm(total=cfg.collector.total_frames, initial=frames, unit="frames")
-
-    def evaluate() -> None:
-        mean_return = evaluate_policy(actor, eval_env, cfg.eval.max_steps)
-        curve.add(frames, mean_return)
-        if logger is not None:
-            logger.log_scalar("eval/return", mean_return, step=frames)
-
-    start_frames = frames
-    if not curve.points:
-        evaluate()
-    train_seconds, start = 0.0, time.perf_counter()
-    next_eval = (frames // cfg.eval.interval_frames + 1) * cfg.eval.interval_frames
+    tracker = Tracker(
+        run, algorithm=f"trpo ({cfg.loss.kl_direction} KL"
+        + (", vine)" if cfg.sampling == "vine" else ")"),
+        env_id=cfg.env.id, total_frames=cfg.collector.total_frames,
+        evaluate=make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
+                                seed=cfg.seed + 10_000, device=device),
+        eval_interval=cfg.eval.interval_frames, logger_backend=cfg.logger.backend,
+        frames=frames, curve=curve,
+    )
+    tracker.start()
 
     # 7. the loop: collect → GAE → trust-region step → critic fit → evaluate → checkpoint
     for batch in batches:
         new_frames = vine.last_frames if cfg.sampling == "vine" else batch.numel()
-        frames += new_frames
         iteration += 1
         if cfg.sampling == "single_path":
             with torch.no_grad():
@@ -237,48 +208,32 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         action = flat["action"]
         shares = (action.float().mean(0) if action.ndim > 1 and action.shape[-1] > 1
                   and not action.is_floating_point() else None)
-        behaviour.append({"frames": frames, "policy_entropy": entropy,
+        behaviour.append({"frames": frames + new_frames, "policy_entropy": entropy,
                           "action_shares": shares.tolist() if shares is not None else None})
         done = batch["next", "done"].squeeze(-1) if "next" in batch.keys() else None  # noqa: SIM118
+        postfix = {"kl": float(info["kl"])}
         if done is not None and done.any():
-            train_return = batch["next", "episode_reward"][done].mean().item()
-            progress.set_postfix(train_return=f"{train_return:.1f}", kl=f"{info['kl']:.4f}")
-        progress.update(new_frames)
-        if logger is not None:
-            for key in ("kl", "surrogate_after", "backtracks", "accepted", "cg_residual"):
-                logger.log_scalar(f"train/{key}", float(info[key]), step=frames)
-            logger.log_scalar("train/policy_entropy", entropy, step=frames)
-        if frames >= next_eval or frames >= cfg.collector.total_frames:
-            train_seconds += time.perf_counter() - start
-            evaluate()
-            next_eval += cfg.eval.interval_frames
-            start = time.perf_counter()
+            postfix["train_return"] = batch["next", "episode_reward"][done].mean().item()
+        tracker.update(new_frames, **postfix)  # evaluates when due
+        frames = tracker.frames
+        tracker.log({key: float(info[key]) for key in
+                     ("kl", "surrogate_after", "backtracks", "accepted", "cg_residual")}
+                    | {"policy_entropy": entropy})
         if cfg.checkpoint.interval and iteration % cfg.checkpoint.interval == 0:
             checkpoint()
-    train_seconds += time.perf_counter() - start
-    progress.close()
     if collector is not None:
         collector.shutdown()
-    checkpoint()
 
-    # 8. summary.json and the learning curve
-    summary = {
-        "algorithm": f"trpo ({cfg.loss.kl_direction} KL"
-                     + (", vine)" if cfg.sampling == "vine" else ")"),
-        "env": cfg.env.id,
-        "frames": frames,
-        "wall_s": train_seconds,
-        "fps": (frames - start_frames) / max(train_seconds, 1e-9),
-        "final_eval_return": curve.final,
-        "best_eval_return": curve.best,
-        "eval_curve": curve.points,
-        "resumed_from": resumed_from,
-        "behaviour": behaviour,  # per iteration: policy entropy, share of each action
-    }
-    run.write_json("summary.json", summary)
-    curve.plot(run.path / "learning_curve.png",
-               f"TRPO ({cfg.loss.kl_direction} KL) on {cfg.env.id}")
-    print(f"final eval return {curve.final:.1f} (best {curve.best:.1f}) after {frames} frames; "
+    # 8. summary.json (after the last evaluation) and the learning curve, then the
+    #    final checkpoint, whose curve then has that evaluation
+    summary = tracker.finish(
+        title=f"TRPO ({cfg.loss.kl_direction} KL) on {cfg.env.id}",
+        resumed_from=resumed_from,
+        behaviour=behaviour,  # per iteration: policy entropy, share of each action
+    )
+    checkpoint()
+    print(f"final eval return {summary['final_eval_return']:.1f} "
+          f"(best {summary['best_eval_return']:.1f}) after {frames} frames; "
           f"run folder {run.path}")
     return summary
 
