@@ -110,7 +110,8 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "exact_step_cost.md").write_text(table)
     (args.out / "exact_step_cost.json").write_text(
-        json.dumps({"seconds": seconds, "args": {**vars(args), "out": str(args.out)}}, indent=1)
+        json.dumps({"seconds": seconds,  # no machine path: the settings only
+                    "args": {k: v for k, v in vars(args).items() if k != "out"}}, indent=1)
     )
     print(table)
 
