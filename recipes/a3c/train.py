@@ -31,6 +31,7 @@ import importlib.util
 import sys
 from functools import partial
 from pathlib import Path
+from typing import NoReturn
 
 import ale_py  # noqa: F401  (registers ALE/... envs, also in spawned workers)
 import torch
@@ -41,7 +42,7 @@ from torchrl.objectives.value import GAE
 
 from torchrl_mirror.envs import make_env
 from torchrl_mirror.exact import StepSizeSchedule
-from torchrl_mirror.models import ACTIVATIONS, make_actor, make_critic
+from torchrl_mirror.models import ACTIVATIONS, make_critic
 from torchrl_mirror.objectives import ConditionalEntropyLoss, CriticLoss, SurrogateLoss
 from torchrl_mirror.optim import (
     OPTIMIZERS,
@@ -58,6 +59,7 @@ from torchrl_mirror.training import (
     WorkerPool,
     check,
     check_common,
+    configured_actor,
     load_checkpoint,
     make_evaluator,
     parameter_checksum,
@@ -106,11 +108,7 @@ def build_models(cfg: DictConfig):
     """The actor and critic (CPU), from the env's specs."""
     probe = make_env(cfg.env.id, 1)
     obs_dim = probe.observation_spec["observation"].shape[-1]
-    try:
-        actor = make_actor(obs_dim, probe.action_spec_unbatched, cfg.model.hidden,
-                           cfg.model.activation, policy=cfg.model.policy)
-    except ValueError as err:
-        raise ConfigError(f"model.policy: {err} (env.id={cfg.env.id})") from None
+    actor = configured_actor(cfg, obs_dim, probe.action_spec_unbatched)
     critic = make_critic(obs_dim, cfg.model.critic_hidden, cfg.model.activation)
     probe.close()
     return actor, critic
@@ -211,6 +209,30 @@ def worker(rank, control, cfg_dict, actor, critic, actor_optim, critic_optim,
     collector.shutdown()
 
 
+def save_state(run, cfg, frames, curve, iterations, actor, critic, actor_optim,
+               critic_optim) -> Path:
+    """The run's checkpoint at ``frames``: models, optimizer statistics, DA step counts."""
+    return save_checkpoint(run.checkpoints / f"frames_{frames:010d}.pt", {
+        "frames": frames, "eval_curve": curve.points, "iterations": iterations,
+        "actor": actor.state_dict(), "critic": critic.state_dict(),
+        "actor_optimizer": actor_optim.state_dict(),
+        "critic_optimizer": critic_optim.state_dict(), "config": OmegaConf.to_container(cfg),
+    })
+
+
+def end_stopped_run(stop, checkpoint, frames: int, error: str | None = None) -> NoReturn:
+    """Stop every worker, write a checkpoint, say why in one line and exit: status 1 for
+    a failure, 130 for Ctrl-C."""
+    stop()
+    path = checkpoint()
+    if error is not None:
+        print(f"error: {error}; checkpoint {path}", file=sys.stderr)
+        raise SystemExit(1)
+    print(f"interrupted at {frames} frames; every worker stopped; resume with "
+          f"checkpoint.resume={path}", file=sys.stderr)
+    raise SystemExit(130)
+
+
 def train(cfg: DictConfig, run: RunFolder) -> dict:
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
@@ -247,15 +269,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     counters = SharedCounters(cfg.workers, start_frames, iterations)
 
     def checkpoint() -> Path:
-        frames = counters.total_frames()
-        return save_checkpoint(run.checkpoints / f"frames_{frames:010d}.pt", {
-            "frames": frames, "eval_curve": curve.points,
-            "iterations": list(counters.updates),
-            "actor": actor.state_dict(), "critic": critic.state_dict(),
-            "actor_optimizer": actor_optim.state_dict(),
-            "critic_optimizer": critic_optim.state_dict(),
-            "config": OmegaConf.to_container(cfg),
-        })
+        return save_state(run, cfg, counters.total_frames(), curve, list(counters.updates),
+                          actor, critic, actor_optim, critic_optim)
 
     if cfg.backend == "ray":
         return train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate,
@@ -297,16 +312,9 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             if finished:
                 break
     except (WorkerError, TimeoutError) as err:
-        pool.stop()
-        path = checkpoint()
-        print(f"error: {err}; checkpoint {path}", file=sys.stderr)
-        raise SystemExit(1) from None
+        end_stopped_run(pool.stop, checkpoint, counters.total_frames(), error=str(err))
     except KeyboardInterrupt:
-        pool.stop()
-        path = checkpoint()
-        print(f"interrupted at {counters.total_frames()} frames; every worker stopped; "
-              f"resume with checkpoint.resume={path}", file=sys.stderr)
-        raise SystemExit(130) from None
+        end_stopped_run(pool.stop, checkpoint, counters.total_frames())
     pool.stop()
     summary = tracker.finish(title=f"A3C ({cfg.variant}, {cfg.workers} workers) on {cfg.env.id}",
                              workers=cfg.workers, backend=cfg.backend,
@@ -345,14 +353,9 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
                       logger_backend=cfg.logger.backend, frames=start_frames, curve=curve)
 
     def checkpoint() -> Path:
-        return save_checkpoint(run.checkpoints / f"frames_{tracker.frames:010d}.pt", {
-            "frames": tracker.frames, "eval_curve": tracker.curve.points,
-            "iterations": [learner.dual_averaging.iteration],
-            "actor": actor.state_dict(), "critic": critic.state_dict(),
-            "actor_optimizer": actor_optim.state_dict(),
-            "critic_optimizer": critic_optim.state_dict(),
-            "config": OmegaConf.to_container(cfg),
-        })
+        return save_state(run, cfg, tracker.frames, tracker.curve,
+                          [learner.dual_averaging.iteration], actor, critic, actor_optim,
+                          critic_optim)
 
     tracker.start()
     last_checkpoint = start_frames
@@ -366,17 +369,10 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
                 checkpoint()
                 last_checkpoint = tracker.frames
     except KeyboardInterrupt:
-        collector.shutdown()
-        path = checkpoint()
-        print(f"interrupted at {tracker.frames} frames; every worker stopped; resume with "
-              f"checkpoint.resume={path}", file=sys.stderr)
-        raise SystemExit(130) from None
+        end_stopped_run(collector.shutdown, checkpoint, tracker.frames)
     except Exception as err:  # a Ray actor died or raised: report it, keep the model
-        collector.shutdown()
-        path = checkpoint()
-        print(f"error: a Ray worker failed: {type(err).__name__}: {str(err)[:300]}; "
-              f"checkpoint {path}", file=sys.stderr)
-        raise SystemExit(1) from None
+        end_stopped_run(collector.shutdown, checkpoint, tracker.frames,
+                        error=f"a Ray worker failed: {type(err).__name__}: {str(err)[:300]}")
     collector.shutdown()
     summary = tracker.finish(title=f"A3C ({cfg.variant}, Ray, {cfg.workers} workers) on "
                                    f"{cfg.env.id}", workers=cfg.workers, backend="ray",

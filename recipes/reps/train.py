@@ -30,7 +30,7 @@ from torchrl.collectors import Collector
 from torchrl.objectives.value.functional import reward2go
 
 from torchrl_mirror.envs import is_atari, is_finite, make_env
-from torchrl_mirror.models import ACTIVATIONS, make_actor, make_critic
+from torchrl_mirror.models import ACTIVATIONS, make_critic
 from torchrl_mirror.objectives import (
     IdentityFeatures,
     PolynomialFeatures,
@@ -41,12 +41,12 @@ from torchrl_mirror.objectives import (
 )
 from torchrl_mirror.optim import MirrorDescent
 from torchrl_mirror.training import (
-    ConfigError,
     EvalCurve,
     RunFolder,
     Tracker,
     check,
     check_common,
+    configured_actor,
     load_checkpoint,
     make_evaluator,
     parameter_checksum,
@@ -115,12 +115,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     mdp = env.base_env.mdp if is_finite(cfg.env.id) else None
 
     # 2. the policy, and V of the dual
-    try:
-        actor = make_actor(obs_dim, env.action_spec_unbatched, cfg.model.hidden,
-                           cfg.model.activation, initial_log_std=cfg.model.initial_log_std,
-                           policy=cfg.model.policy).to(device)
-    except ValueError as err:
-        raise ConfigError(f"model.policy: {err} (env.id={cfg.env.id})") from None
+    actor = configured_actor(cfg, obs_dim, env.action_spec_unbatched).to(device)
     value = make_value_network(cfg, obs_dim).to(device, torch.float64)  # a precise dual
 
     # 3. the D_S step: the REPS dual, minimised by L-BFGS, then a weighted ML fit

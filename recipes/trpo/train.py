@@ -29,16 +29,16 @@ from torchrl.collectors import Collector
 from torchrl.objectives.value import GAE
 
 from torchrl_mirror.envs import VineSampler, make_env
-from torchrl_mirror.models import ACTIVATIONS, make_actor, make_critic
+from torchrl_mirror.models import ACTIVATIONS, make_critic
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, SurrogateLoss
 from torchrl_mirror.optim import MirrorDescent
 from torchrl_mirror.training import (
-    ConfigError,
     EvalCurve,
     RunFolder,
     Tracker,
     check,
     check_common,
+    configured_actor,
     load_checkpoint,
     make_evaluator,
     parameter_checksum,
@@ -93,11 +93,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     obs_dim = env.observation_spec["observation"].shape[-1]
 
     # 2. policy and value networks
-    try:
-        actor = make_actor(obs_dim, env.action_spec_unbatched, cfg.model.hidden,
-                           cfg.model.activation, policy=cfg.model.policy).to(device)
-    except ValueError as err:
-        raise ConfigError(f"model.policy: {err} (env.id={cfg.env.id})") from None
+    actor = configured_actor(cfg, obs_dim, env.action_spec_unbatched).to(device)
     critic = make_critic(obs_dim, cfg.model.critic_hidden, cfg.model.activation).to(device)
 
     # 3. losses: GAE advantages, the surrogate (eq. 43), D_C in the chosen direction, critic

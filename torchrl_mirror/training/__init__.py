@@ -6,7 +6,7 @@ from torchrl_mirror.training.checkpoint import (
     parameter_checksum,
     save_checkpoint,
 )
-from torchrl_mirror.training.checks import check_common, resolve_device
+from torchrl_mirror.training.checks import check_common, configured_actor, resolve_device
 from torchrl_mirror.training.cli import ConfigError, check, run_recipe
 from torchrl_mirror.training.evaluation import (
     evaluate_policy,
@@ -35,6 +35,7 @@ __all__ = [
     "LOGGER_BACKENDS",
     "check_common",
     "resolve_device",
+    "configured_actor",
     "WorkerPool",
     "WorkerControl",
     "WorkerError",

@@ -13,7 +13,7 @@ from torchrl_mirror.envs import check_env_id
 from torchrl_mirror.training.cli import ConfigError, check
 from torchrl_mirror.training.tracker import LOGGER_BACKENDS
 
-__all__ = ["check_common", "resolve_device"]
+__all__ = ["check_common", "resolve_device", "configured_actor"]
 
 
 def resolve_device(name: str) -> torch.device:
@@ -58,3 +58,17 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
     if cfg.checkpoint.resume is not None:
         check(Path(cfg.checkpoint.resume).exists(), "checkpoint.resume",
               f"no such file or folder {cfg.checkpoint.resume!r}")
+
+
+def configured_actor(cfg: DictConfig, obs_dim: int, action_spec):
+    """The recipe's policy from ``cfg.model`` (``hidden``, ``activation``, ``policy`` and,
+    if present, ``initial_log_std``); a policy that cannot serve ``action_spec`` is a
+    ``ConfigError`` naming ``model.policy`` and the env."""
+    from torchrl_mirror.models import make_actor
+
+    try:
+        return make_actor(obs_dim, action_spec, cfg.model.hidden, cfg.model.activation,
+                          initial_log_std=cfg.model.get("initial_log_std", 0.0),
+                          policy=cfg.model.policy)
+    except ValueError as err:
+        raise ConfigError(f"model.policy: {err} (env.id={cfg.env.id})") from None
