@@ -26,10 +26,15 @@ value:                       # V(s) in the dual's Bellman errors
   fourier_features: 128
   length_scale: 1.0
   hidden: [64, 64]           # kind=mlp
+  critic_lr: 0.001           # loss.form=advantage: V is GAE's critic, fitted by Adam on
+  critic_epochs: 10          # the regression loss (passes over each batch,
+  critic_minibatch: 128      # minibatch size)
 
 loss:
   epsilon: 0.5               # ε, the bound on D_S(μ‖q) per iteration
   form: bellman              # bellman: δ = r + γV(s') − V(s) | returns: δ = G − V(s) (episodic)
+                             # | advantage: δ = GAE Â with V a regression critic (V-MPO's E-step)
+  gae_lambda: 0.95           # λ of GAE (loss.form=advantage)
   discount: 1.0              # γ; 1.0 is the average-reward form (V(s') = 0 after termination)
   next_value: sample         # sample: the sampled s' | state_action_mean: r + γV(s') averaged
                              # over samples with the same (s, a) (discrete s; no Jensen bias)

@@ -1,5 +1,7 @@
 # REPS on Pendulum-v1 with a Gaussian policy (state-independent log-std):
 #   python recipes/reps/train.py --config-name config_pendulum
+# δ is the GAE advantage of a regression critic (loss.form=advantage): with the dual's own
+# V (bellman or returns form) REPS did not swing the pendulum up (docs/reps.md).
 defaults:
   - config
   - _self_
@@ -15,14 +17,17 @@ collector:
 model:
   initial_log_std: 0.0
 
-loss:                         # the episodic form learned here; the Bellman form did not
-  form: returns               # (see docs/reps.md)
-  discount: 0.95
+loss:
+  form: advantage
+  discount: 0.99
+  gae_lambda: 0.95
 
 value:
-  kind: fourier
-  fourier_features: 256
-  length_scale: 2.0
+  kind: mlp
+
+optim:
+  fit_steps: 20               # a short fit: 200 steps over-fit the heavy samples' actions and
+                              # collapsed the std before the swing-up on some seeds
 
 eval:
   interval_frames: 5000

@@ -27,11 +27,13 @@ from pathlib import Path
 import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
+from torchrl.objectives.value import GAE
 from torchrl.objectives.value.functional import reward2go
 
 from torchrl_mirror.envs import is_atari, is_finite, make_env
 from torchrl_mirror.models import ACTIVATIONS, make_critic
 from torchrl_mirror.objectives import (
+    CriticLoss,
     IdentityFeatures,
     PolynomialFeatures,
     RandomFourierFeatures,
@@ -47,6 +49,7 @@ from torchrl_mirror.training import (
     check,
     check_common,
     configured_actor,
+    fit_critic,
     load_checkpoint,
     make_evaluator,
     parameter_checksum,
@@ -73,8 +76,15 @@ def check_config(cfg: DictConfig) -> None:
     check(cfg.value.length_scale > 0, "value.length_scale",
           f"must be > 0, got {cfg.value.length_scale}")
     check(cfg.loss.epsilon > 0, "loss.epsilon", f"must be > 0, got {cfg.loss.epsilon}")
-    check(cfg.loss.form in ("bellman", "returns"), "loss.form",
-          f"bellman or returns, got {cfg.loss.form!r}")
+    check(cfg.loss.form in ("bellman", "returns", "advantage"), "loss.form",
+          f"bellman, returns or advantage, got {cfg.loss.form!r}")
+    check(cfg.loss.form != "advantage" or cfg.value.kind != "tabular", "value.kind",
+          "loss.form=advantage fits V as a critic by regression; use mlp, fourier or "
+          "polynomial")
+    check(0 <= cfg.loss.gae_lambda <= 1, "loss.gae_lambda",
+          f"must be in [0, 1], got {cfg.loss.gae_lambda}")
+    for key in ("critic_lr", "critic_epochs", "critic_minibatch"):
+        check(cfg.value[key] > 0, f"value.{key}", f"must be > 0, got {cfg.value[key]}")
     check(cfg.loss.next_value in ("sample", "state_action_mean"), "loss.next_value",
           f"sample or state_action_mean, got {cfg.loss.next_value!r}")
     check(cfg.loss.form == "bellman" or cfg.loss.next_value == "sample", "loss.next_value",
@@ -116,11 +126,19 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
 
     # 2. the policy, and V of the dual
     actor = configured_actor(cfg, obs_dim, env.action_spec_unbatched).to(device)
-    value = make_value_network(cfg, obs_dim).to(device, torch.float64)  # a precise dual
+    advantage_form = cfg.loss.form == "advantage"
+    if advantage_form:  # V is GAE's critic, fitted by regression; the dual is in η_P only
+        value = make_value_network(cfg, obs_dim).to(device)
+        gae = GAE(gamma=cfg.loss.discount, lmbda=cfg.loss.gae_lambda, value_network=value)
+        critic_loss = CriticLoss(value)
+        critic_optim = torch.optim.Adam(value.parameters(), lr=cfg.value.critic_lr)
+    else:
+        value = make_value_network(cfg, obs_dim).to(device, torch.float64)  # a precise dual
 
     # 3. the D_S step: the REPS dual, minimised by L-BFGS, then a weighted ML fit
-    dual = REPSDualLoss(value, epsilon=cfg.loss.epsilon, discount=cfg.loss.discount,
-                        form=cfg.loss.form, next_value=cfg.loss.next_value)
+    dual = REPSDualLoss(None if advantage_form else value, epsilon=cfg.loss.epsilon,
+                        discount=cfg.loss.discount, form=cfg.loss.form,
+                        next_value=cfg.loss.next_value)
     reps = MirrorDescent(
         SurrogateLoss(actor), mode="closed_form", dual=dual,
         dual_iterations=cfg.optim.dual_iterations, dual_rounds=cfg.optim.dual_rounds,
@@ -134,6 +152,9 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         state = load_checkpoint(cfg.checkpoint.resume)
         actor.load_state_dict(state["actor"])
         dual.load_state_dict(state["dual"])
+        if advantage_form:
+            value.load_state_dict(state["critic"])
+            critic_optim.load_state_dict(state["critic_optimizer"])
         dual.epsilon.fill_(cfg.loss.epsilon)  # this run's settings, not the checkpoint's
         settings = reps.config
         reps.load_state_dict(state["mirror_descent"])
@@ -144,6 +165,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         torch.set_rng_state(state["rng"])
         resumed_from = {"frames": frames, "iteration": iteration,
                         "actor_checksum": parameter_checksum(actor)}
+        if advantage_form:
+            resumed_from["critic_checksum"] = parameter_checksum(value)
         env.set_seed(cfg.seed + frames)  # a resumed run does not replay the first batches
         check(frames < cfg.collector.total_frames, "collector.total_frames",
               f"the checkpoint is already at {frames} frames")
@@ -154,6 +177,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             "diagnostics": diagnostics, "actor": actor.state_dict(),
             "dual": dual.state_dict(), "mirror_descent": reps.state_dict(),
             "rng": torch.get_rng_state(), "config": OmegaConf.to_container(cfg),
+            **({"critic": value.state_dict(), "critic_optimizer": critic_optim.state_dict()}
+               if advantage_form else {}),
         })
 
     # 5. evaluation: exact ρ(π) on a finite MDP, else the deterministic policy on
@@ -178,7 +203,13 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         if cfg.loss.form == "returns":  # G_t within each trajectory, cut at the batch end
             batch["return_to_go"] = reward2go(batch["next", "reward"], batch["next", "done"],
                                               gamma=cfg.loss.discount, time_dim=-2)
+        if advantage_form:  # Â by GAE with the critic, then the critic's regression fit
+            with torch.no_grad():
+                gae(batch)
         info = reps.step(batch.reshape(-1))
+        if advantage_form:
+            fit_critic(critic_loss, critic_optim, batch, cfg.value.critic_epochs,
+                       cfg.value.critic_minibatch)
         row = {key: float(info[key]) for key in ("temperature", "dual", "kl", "ess")}
         row.update(frames=tracker.frames + batch.numel(), epsilon=float(dual.epsilon),
                    restored=bool(info["restored"]))

@@ -39,6 +39,7 @@ from torchrl_mirror.training import (
     check,
     check_common,
     configured_actor,
+    fit_critic,
     load_checkpoint,
     make_evaluator,
     parameter_checksum,
@@ -193,11 +194,9 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         info = trpo.step(batch)  # vine: the all-actions surrogate on advantage_per_action
         if cfg.collector.backend == "ray":
             collector.update_policy_weights_()
-        for _ in range(cfg.optim.critic_epochs if cfg.sampling == "single_path" else 0):
-            for index in torch.randperm(flat.numel()).split(cfg.optim.critic_minibatch):
-                critic_optim.zero_grad()
-                critic_loss(flat[index])["loss_critic"].backward()
-                critic_optim.step()
+        if cfg.sampling == "single_path":
+            fit_critic(critic_loss, critic_optim, flat, cfg.optim.critic_epochs,
+                       cfg.optim.critic_minibatch)
         # what the policy does: its mean entropy and the share of each action in the batch
         with torch.no_grad():
             entropy = surrogate.current_dist(flat).entropy().mean().item()

@@ -122,3 +122,47 @@ def test_a_well_posed_step_does_not_warn():
         warnings.simplefilter("error", RuntimeWarning)
         info, _, _ = _hostile_step(1.0, epsilon=0.2)
     assert abs(info["kl"].item() - 0.2) < 1e-6
+
+
+def _advantage_step(epsilon: float = 0.3, n: int = 8192):
+    """One advantage-form step on a tabular policy: Â random, the dual in η_P alone."""
+    mdp = FiniteMDP.garnet(5, 3, branching=2, seed=1)
+    actor = tabular_actor(torch.zeros(5, 3, dtype=torch.float64))
+    batch = stationary_batch(mdp, actor, n, 0)
+    g = torch.Generator().manual_seed(3)
+    batch["advantage"] = torch.randn(n, 1, generator=g)
+    dual = REPSDualLoss(None, epsilon=epsilon, form="advantage")
+    md = MirrorDescent(SurrogateLoss(actor), mode="closed_form", dual=dual, fit_steps=400,
+                       fit_lr=0.05)
+    return md.step(batch), batch, actor, dual
+
+
+def test_advantage_form_weights_are_the_softmax_of_the_advantage_at_kl_epsilon():
+    info, batch, actor, dual = _advantage_step()
+    eta = dual.temperature.item()
+    expected = torch.softmax(batch["advantage"].reshape(-1).double() / eta, 0)
+    weights = dual.weights(batch)
+    assert torch.allclose(weights, expected, rtol=0, atol=1e-12)
+    kl = (weights * (weights * weights.numel()).log()).sum().item()  # KL(w ‖ uniform)
+    assert abs(kl - 0.3) < 1e-6 and abs(info["kl"].item() - 0.3) < 1e-6
+    # the tabular fit is the weighted conditional Σ_{i: s_i=s, a_i=a} w_i / Σ_{i: s_i=s} w_i
+    state = batch["observation"].argmax(-1)
+    action = batch["action"].argmax(-1) if batch["action"].ndim > 1 else batch["action"]
+    target = torch.zeros(5, 3, dtype=torch.float64).index_put_(
+        (state, action), weights, accumulate=True)
+    target = target / target.sum(-1, keepdim=True)
+    assert tv(policy_of(actor, 5), target) < 1e-3
+
+
+def test_advantage_form_takes_no_value_network_and_needs_the_advantage():
+    value = linear_value_network(IdentityFeatures(5))
+    with pytest.raises(ValueError, match="form='advantage' takes value_network=None"):
+        REPSDualLoss(value, form="advantage")
+    with pytest.raises(ValueError, match="form='bellman' needs a value network"):
+        REPSDualLoss(None)
+    loss = REPSDualLoss(None, form="advantage")
+    assert loss.in_keys == ["advantage"]
+    with pytest.raises(KeyError, match="no 'advantage'"):
+        loss.bellman_error(TensorDict({"observation": torch.zeros(2, 5)}, [2]))
+    with pytest.raises(ValueError, match="non-finite advantages"):
+        loss.bellman_error(TensorDict({"advantage": torch.tensor([0.0, float("nan")])}, [2]))

@@ -82,6 +82,28 @@ def test_resume_continues_from_the_checkpoint(tmp_path):
     assert saved["mirror_descent"]["iteration"] == 4
 
 
+def test_pendulum_advantage_form_return_rises_and_resumes_with_its_critic(tmp_path):
+    """config_pendulum (δ = GAE Â, the dual in η_P alone): it swings up within 143k
+    frames, every iteration's KL is ε, and a resume restores the critic too."""
+    common = ("--config-name", "config_pendulum", "logger.backend=none",
+              "eval.interval_frames=71680", "checkpoint.interval=15")
+    first = run(tmp_path / "a", *common, "collector.total_frames=61440")
+    assert first.returncode == 0, first.stderr[-2000:]
+    second = run(tmp_path / "b", *common, "collector.total_frames=143360",
+                 f"checkpoint.resume={tmp_path / 'a' / 'checkpoints'}")
+    assert second.returncode == 0, second.stderr[-2000:]
+    b = summary_of(tmp_path / "b")
+    start = torch.load(tmp_path / "a" / "checkpoints" / "iteration_000015.pt",
+                       weights_only=False)
+    checksum = lambda state: sum((i + 1) * v.double().sum().item()  # noqa: E731
+                                 for i, v in enumerate(state.values()))
+    assert b["resumed_from"]["critic_checksum"] == checksum(start["critic"])
+    assert b["resumed_from"]["actor_checksum"] == checksum(start["actor"])
+    assert all(abs(row["kl"] - row["epsilon"]) < 1e-3 for row in b["diagnostics"])
+    first_eval, last_eval = b["eval_curve"][0][1], b["eval_curve"][-1][1]
+    assert last_eval > first_eval + 500, b["eval_curve"]
+
+
 def test_resume_uses_this_runs_epsilon_not_the_checkpoints(tmp_path):
     common = ("--config-name", "config_riverswim", "logger.backend=none")
     first = run(tmp_path / "a", *common, "collector.total_frames=4096")
@@ -99,7 +121,11 @@ def test_resume_uses_this_runs_epsilon_not_the_checkpoints(tmp_path):
     [
         ("loss.epsilon=0", "loss.epsilon: must be > 0"),
         ("value.kind=tabular", "value.kind: tabular needs a finite/... env"),
-        ("loss.form=bogus", "loss.form: bellman or returns"),
+        ("loss.form=bogus", "loss.form: bellman, returns or advantage"),
+        ("loss.form=advantage env.id=finite/RiverSwim-6 value.kind=tabular",
+         "value.kind: loss.form=advantage fits V as a critic by regression"),
+        ("loss.gae_lambda=1.5", "loss.gae_lambda: must be in [0, 1]"),
+        ("value.critic_epochs=0", "value.critic_epochs: must be > 0"),
         ("env.id=finite/RiverSwim", "env.id: unknown finite MDP 'finite/RiverSwim'"),
         ("env.id=ALE/Breakout-v5", "env.id: the REPS recipe has no pixel config"),
         ("loss.next_value=mean", "loss.next_value: sample or state_action_mean"),

@@ -17,6 +17,13 @@ The episodic variant (``form="returns"``) replaces the Bellman error by the retu
 δ̂_i = G_i − V(s_i), with G_i the (discounted) reward-to-go of sample i read from the
 batch (key ``return_to_go``), and V a baseline.
 
+``form="advantage"`` takes δ̂_i = Â_i from the batch (key ``advantage``, e.g. GAE with a
+critic fitted by regression) and minimises ĝ over η_P alone. The V of the dual's Bellman
+form then becomes the critic of Â: the state-marginal constraint is traded for the
+critic's lower-variance, bootstrapped estimate of the action's effect. This is the E-step
+of V-MPO (Song et al. 2019) and of AWR with a KL-set temperature; ``value_network`` is
+``None``.
+
 Minimising ĝ over V (a TorchRL value network, e.g. linear in features) and η_P > 0 gives
 the weights w_i ∝ exp(δ̂_i/η_P) of the next state-action distribution; the policy is then
 fitted by weighted maximum likelihood max Σ w_i log π(a_i|s_i) (:meth:`weights`).
@@ -65,14 +72,15 @@ class REPSDualLoss(LossModule):
     """The sample REPS dual ĝ(V, η_P) (the D_S step of the unified view).
 
     Args:
-        value_network: V, a TensorDictModule writing ``state_value`` from the observation.
+        value_network: V, a TensorDictModule writing ``state_value`` from the observation
+            (``None`` with ``form="advantage"``).
         epsilon: the bound ε > 0 on D_S(μ‖q) (a schedulable buffer).
         initial_temperature: η_P at the start (> 0).
         learn_temperature: minimise over η_P too (REPS); ``False`` keeps η_P fixed, which
             is the penalised mirror-descent step with step size 1/η_P.
         discount: γ in δ̂; ``1.0`` is the average-reward form.
-        form: ``"bellman"`` (δ̂ from r, V(s'), V(s)) or ``"returns"`` (δ̂ = G − V(s),
-            the episodic variant).
+        form: ``"bellman"`` (δ̂ from r, V(s'), V(s)), ``"returns"`` (δ̂ = G − V(s),
+            the episodic variant) or ``"advantage"`` (δ̂ = Â read from the batch).
         next_value: ``"sample"`` (the one sampled s' of each sample) or
             ``"state_action_mean"``: r + γV(s') averaged over the batch's samples with the
             same (observation, action), the empirical model's expectation. For discrete
@@ -99,6 +107,7 @@ class REPSDualLoss(LossModule):
             state_action_group: the groups, if already computed (see
                 :meth:`state_action_groups`).
             return_to_go: G_i, read at the root (``form="returns"``).
+            advantage: Â_i, read at the root (``form="advantage"``).
         """
 
         value: NestedKey = "state_value"
@@ -107,13 +116,14 @@ class REPSDualLoss(LossModule):
         action: NestedKey = "action"
         state_action_group: NestedKey = "state_action_group"
         return_to_go: NestedKey = "return_to_go"
+        advantage: NestedKey = "advantage"
 
     default_keys = _AcceptedKeys
     tensor_keys: _AcceptedKeys
 
     def __init__(
         self,
-        value_network: TensorDictModule,
+        value_network: TensorDictModule | None,
         *,
         epsilon: float = 0.5,
         initial_temperature: float = 1.0,
@@ -123,8 +133,14 @@ class REPSDualLoss(LossModule):
         next_value: str = "sample",
     ) -> None:
         super().__init__()
-        if form not in ("bellman", "returns"):
-            raise ValueError(f"form must be 'bellman' or 'returns', got {form!r}")
+        if form not in ("bellman", "returns", "advantage"):
+            raise ValueError(f"form must be 'bellman', 'returns' or 'advantage', got {form!r}")
+        if (value_network is None) != (form == "advantage"):
+            raise ValueError("REPSDualLoss: form='advantage' takes value_network=None (Â "
+                             f"is read from the batch); form={form!r} needs a value network")
+        if form != "bellman" and next_value != "sample":
+            raise ValueError("next_value='state_action_mean' averages r + γV(s'); it needs "
+                             "form='bellman'")
         self.form = form
         if next_value not in ("sample", "state_action_mean"):
             raise ValueError(
@@ -151,6 +167,8 @@ class REPSDualLoss(LossModule):
 
     @property
     def in_keys(self) -> list[NestedKey]:
+        if self.form == "advantage":
+            return [self.tensor_keys.advantage]
         keys = list(self.value_network.in_keys)
         if self.form == "returns":
             return [*keys, self.tensor_keys.return_to_go]
@@ -176,6 +194,15 @@ class REPSDualLoss(LossModule):
     def bellman_error(self, tensordict: TensorDictBase) -> torch.Tensor:
         """δ̂_i = r_i + γ V(s'_i) − V(s_i) (``form="returns"``: G_i − V(s_i)), shape [N],
         differentiable in V."""
+        if self.form == "advantage":
+            advantage = tensordict.get(self.tensor_keys.advantage, None)
+            if advantage is None:
+                raise KeyError("REPSDualLoss(form='advantage'): the batch has no "
+                               f"{self.tensor_keys.advantage!r}")
+            delta = advantage.reshape(-1).detach().double()
+            if not torch.isfinite(delta).all():
+                raise ValueError("REPSDualLoss: non-finite advantages")
+            return delta
         if self.form == "returns":
             returns = tensordict.get(self.tensor_keys.return_to_go, None)
             if returns is None:

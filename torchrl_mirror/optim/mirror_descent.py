@@ -243,7 +243,8 @@ def _solve_reps_dual(dual: REPSDualLoss, batch, config: ClosedForm) -> dict:
     it, and never NaN: a non-finite L-BFGS result is undone."""
     learn_temperature = isinstance(dual.log_temperature, torch.nn.Parameter)
     epsilon = float(dual.epsilon)
-    value_params = [p for p in dual.value_network.parameters() if p.requires_grad]
+    value_params = ([] if dual.value_network is None else
+                    [p for p in dual.value_network.parameters() if p.requires_grad])
     restored = False
     # rounds of (η_P | V) then (V | η_P): a safe start for the joint solve
     for _ in range(config.dual_rounds if learn_temperature else 1):

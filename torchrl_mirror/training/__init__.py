@@ -8,6 +8,7 @@ from torchrl_mirror.training.checkpoint import (
 )
 from torchrl_mirror.training.checks import check_common, configured_actor, resolve_device
 from torchrl_mirror.training.cli import ConfigError, check, run_recipe
+from torchrl_mirror.training.critic import fit_critic
 from torchrl_mirror.training.evaluation import (
     evaluate_policy,
     exact_average_reward,
@@ -36,6 +37,7 @@ __all__ = [
     "check_common",
     "resolve_device",
     "configured_actor",
+    "fit_critic",
     "WorkerPool",
     "WorkerControl",
     "WorkerError",
