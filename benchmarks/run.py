@@ -65,7 +65,10 @@ CLASSIC = {"CartPole-v1": ("config", ()), "Acrobot-v1": ("config", ("env.id=Acro
            "Pendulum-v1": ("config_pendulum", ())}
 
 OURS = {  # adding a recipe is one entry
-    "trpo": Recipe("torchrl_mirror TRPO", "recipes/trpo/train.py", CLASSIC),
+    "trpo": Recipe("torchrl_mirror TRPO", "recipes/trpo/train.py",
+                   {**CLASSIC, "CartPole-v1": ("config_fast", ())}),
+    "trpo-8envs": Recipe("torchrl_mirror TRPO, config.yaml (8 envs)", "recipes/trpo/train.py",
+                         {"CartPole-v1": ("config", ())}),
     "reps": Recipe("torchrl_mirror REPS", "recipes/reps/train.py", CLASSIC),
     "a3c": Recipe("torchrl_mirror A3C (2 Hogwild workers)", "recipes/a3c/train.py",
                   {**CLASSIC, "Pendulum-v1": ("config", ("env.id=Pendulum-v1",))},

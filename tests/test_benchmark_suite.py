@@ -36,7 +36,7 @@ def test_quick_run_of_our_side_writes_jsonl_markdown_png_and_docs(tmp_path):
     docs.write_text(f"# Title\n\nkept above\n\n{report.BEGIN}\nstale numbers 12345\n"
                     f"{report.END}\n\nkept below\n")
     proc = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "run.py"), "--quick", "--frames", "2048",
+        [sys.executable, str(ROOT / "benchmarks" / "run.py"), "--quick", "--frames", "4096",
          "--envs", "CartPole-v1", "--libraries", "trpo", "--out", str(out), "--docs", str(docs)],
         cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -45,7 +45,7 @@ def test_quick_run_of_our_side_writes_jsonl_markdown_png_and_docs(tmp_path):
     assert len(runs) == 1
     r = runs[0]
     assert (r["library"], r["env"], r["seed"], r["status"]) == ("trpo", "CartPole-v1", 0, "ok")
-    assert r["ours"] and r["budget"] == 2048 and r["frames"] >= 2048
+    assert r["ours"] and r["budget"] == 4096 and r["frames"] >= 4096
     assert r["eval_curve"][0][0] == 0 and r["eval_curve"][-1][0] == r["frames"]
     assert r["final_eval_return"] == r["eval_curve"][-1][1]
     assert r["fps"] > 0 and r["wall_s"] > 0
@@ -55,11 +55,11 @@ def test_quick_run_of_our_side_writes_jsonl_markdown_png_and_docs(tmp_path):
     assert {(e["library"], e["env"], e["seed"]) for e in evals} == {("trpo", "CartPole-v1", 0)}
 
     md = (out / "suite.md").read_text()
-    assert "### CartPole-v1 (threshold 475, budget 2,048 frames)" in md
+    assert "### CartPole-v1 (threshold 475, budget 4,096 frames)" in md
     row = next(line for line in md.splitlines() if line.startswith("| torchrl_mirror TRPO |"))
     assert f"{r['final_eval_return']:,.1f} [" in row
-    if r["eval_curve"][-1][1] < 475:  # 2,048 frames rarely suffice: censored at the budget
-        assert "≥2,048" in row and "(0/1 reach)" in row
+    if r["eval_curve"][-1][1] < 475:  # 4,096 frames rarely suffice: censored at the budget
+        assert "≥4,096" in row and "(0/1 reach)" in row
 
     png = out / "curves_CartPole-v1.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
@@ -70,7 +70,7 @@ def test_quick_run_of_our_side_writes_jsonl_markdown_png_and_docs(tmp_path):
     assert "| torchrl_mirror TRPO |" in text and "![curves_CartPole-v1](out/curves_" in text
     assert str(tmp_path) not in text  # no path of this machine in the docs
     meta = json.loads((out / "meta.json").read_text())
-    assert meta["frames"] == 2048 and meta["seeds"] == [0] and meta["libraries"] == ["trpo"]
+    assert meta["frames"] == 4096 and meta["seeds"] == [0] and meta["libraries"] == ["trpo"]
     assert meta["machine"]["cores"] >= 1 and meta["versions"]["torchrl"] != "not installed"
 
 

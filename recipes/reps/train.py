@@ -131,7 +131,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         value = make_value_network(cfg, obs_dim).to(device)
         gae = GAE(gamma=cfg.loss.discount, lmbda=cfg.loss.gae_lambda, value_network=value)
         critic_loss = CriticLoss(value)
-        critic_optim = torch.optim.Adam(value.parameters(), lr=cfg.value.critic_lr)
+        critic_optim = torch.optim.Adam(value.parameters(), lr=cfg.value.critic_lr, fused=True)
     else:
         value = make_value_network(cfg, obs_dim).to(device, torch.float64)  # a precise dual
 

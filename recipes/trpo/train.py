@@ -109,7 +109,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         cg_iterations=cfg.optim.cg_iterations, cg_damping=cfg.optim.cg_damping,
         backtrack_ratio=cfg.optim.backtrack_ratio, max_backtracks=cfg.optim.max_backtracks,
     )
-    critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.optim.critic_lr)
+    critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.optim.critic_lr, fused=True)
 
     # 5. resume: parameters, optimizer states, counters, evaluation curve, RNG
     frames, iteration, curve, resumed_from, behaviour = 0, 0, EvalCurve(), None, []
