@@ -3,9 +3,10 @@
     bash .ci/venv python benchmarks/collection_ceiling.py            # CartPole-v1, Breakout
     bash .ci/venv python benchmarks/collection_ceiling.py --quick    # fewer frames, 1 repeat
 
-For each env, with the TRPO recipe's own settings (``recipes/trpo/config.yaml`` for
-CartPole-v1, ``config_atari.yaml`` for ALE/Breakout-v5: ``env.num_envs`` copies,
-``collector.frames_per_batch``, the policy of ``model``), one torch thread:
+For each case, with the TRPO recipe's own settings (``recipes/trpo/config.yaml`` and
+``config_fast.yaml`` for CartPole-v1, ``config_atari.yaml`` for ALE/Breakout-v5:
+``env.num_envs`` copies, ``collector.frames_per_batch``, the policy of ``model``), one
+torch thread:
 
 - raw: a gymnasium ``SyncVectorEnv`` of ``num_envs`` copies stepped with random actions
   (Breakout: v5's frame skip 4 and sticky actions, raw 210×160 RGB frames);
@@ -44,10 +45,12 @@ from torchrl_mirror.envs import make_env
 from torchrl_mirror.models import make_actor
 
 ROOT = Path(__file__).resolve().parents[1]
-CASES = {  # env id → (recipe config, target ratio)
-    "CartPole-v1": ("config", 0.30),
-    "ALE/Breakout-v5": ("config_atari", 0.70),
-}
+CASES = [  # (env id, recipe config, target ratio)
+    ("CartPole-v1", "config", 0.30),
+    ("CartPole-v1", "config_fast", 0.30),
+    ("ALE/Breakout-v5", "config_atari", 0.70),
+]
+ENV_IDS = sorted({env_id for env_id, _, _ in CASES})
 
 
 def recipe_config(name: str):
@@ -95,8 +98,8 @@ def pipeline_frames_per_s(cfg, batches: int, with_policy: bool, seed: int = 0) -
     return frames / elapsed
 
 
-def measure(env_id: str, raw_steps: int, batches: int, repeats: int) -> dict:
-    name, target = CASES[env_id]
+def measure(env_id: str, name: str, target: float, raw_steps: int, batches: int,
+            repeats: int) -> dict:
     cfg = recipe_config(name)
     raw, pipe, rand = [], [], []
     for r in range(repeats):  # interleaved, so drift in the machine's load hits all three
@@ -134,7 +137,7 @@ def to_markdown(rows: list[dict], repeats: int, command: str) -> str:
 
 def main(argv=None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", default=",".join(CASES), help=f"from {list(CASES)}")
+    parser.add_argument("--envs", default=",".join(ENV_IDS), help=f"from {ENV_IDS}")
     parser.add_argument("--raw-steps", type=int, default=None,
                         help="raw steps per measurement (CartPole 100k, Breakout 8k)")
     parser.add_argument("--batches", type=int, default=None,
@@ -146,16 +149,18 @@ def main(argv=None) -> list[dict]:
     torch.set_num_threads(1)
     repeats = args.repeats or (1 if args.quick else 3)
     rows = []
-    for env_id in [e for e in args.envs.split(",") if e]:
-        if env_id not in CASES:
-            parser.error(f"--envs: {env_id!r} is not one of {list(CASES)}")
+    chosen = [e for e in args.envs.split(",") if e]
+    for env_id in chosen:
+        if env_id not in ENV_IDS:
+            parser.error(f"--envs: {env_id!r} is not one of {ENV_IDS}")
+    for env_id, name, target in [case for case in CASES if case[0] in chosen]:
         atari = env_id.startswith("ALE/")
         raw_steps = args.raw_steps or ((2_000 if atari else 20_000) if args.quick
                                        else (8_000 if atari else 100_000))
         batches = args.batches or ((1 if atari else 4) if args.quick else (3 if atari else 20))
-        rows.append(measure(env_id, raw_steps, batches, repeats))
+        rows.append(measure(env_id, name, target, raw_steps, batches, repeats))
         r = rows[-1]
-        print(f"{env_id}: raw {r['raw_steps_per_s']:,.0f} steps/s, pipeline "
+        print(f"{env_id} ({name}): raw {r['raw_steps_per_s']:,.0f} steps/s, pipeline "
               f"{r['pipeline_frames_per_s']:,.0f} frames/s ({100 * r['ratio']:.1f}%, target "
               f"{100 * r['target']:.0f}%)", flush=True)
     shown = list(sys.argv[1:] if argv is None else argv)

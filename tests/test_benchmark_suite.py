@@ -154,14 +154,18 @@ def test_peer_clock_evaluates_on_the_protocols_schedule():
 def test_collection_ceiling_reports_ratios(tmp_path):
     rows = collection_ceiling.main(["--envs", "CartPole-v1", "--raw-steps", "800",
                                     "--batches", "1", "--repeats", "1", "--out", str(tmp_path)])
-    (row,) = rows
-    assert row["target"] == 0.30 and row["num_envs"] >= 1
-    assert row["ratio"] == pytest.approx(row["pipeline_frames_per_s"] / row["raw_steps_per_s"])
-    assert row["met"] == (row["ratio"] >= 0.30)
+    assert [(r["config"], r["num_envs"]) for r in rows] == [
+        ("recipes/trpo/config.yaml", 8), ("recipes/trpo/config_fast.yaml", 128)]
+    for row in rows:
+        assert row["target"] == 0.30
+        assert row["ratio"] == pytest.approx(row["pipeline_frames_per_s"]
+                                             / row["raw_steps_per_s"])
+        assert row["met"] == (row["ratio"] >= 0.30)
     saved = json.loads((tmp_path / "collection_ceiling.json").read_text())
-    assert saved[0]["env"] == "CartPole-v1"
-    assert "| CartPole-v1 (`recipes/trpo/config.yaml`)" in (
-        tmp_path / "collection_ceiling.md").read_text()
+    assert [r["env"] for r in saved] == ["CartPole-v1", "CartPole-v1"]
+    md = (tmp_path / "collection_ceiling.md").read_text()
+    assert "| CartPole-v1 (`recipes/trpo/config.yaml`)" in md
+    assert "| CartPole-v1 (`recipes/trpo/config_fast.yaml`) | 128 × 4,096 |" in md
 
 
 FAKE_RECIPE = '''

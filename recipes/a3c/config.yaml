@@ -50,6 +50,7 @@ eval:
   interval_frames: 5000
   episodes: 10
   max_steps: 500
+  policy: mode               # mode: the deterministic action (the protocol) | sample: π's draw
 
 logger:
   backend: csv               # csv | tensorboard | none

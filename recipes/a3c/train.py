@@ -238,7 +238,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     torch.set_num_threads(cfg.threads)
     actor, critic = build_models(cfg)
     evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
-                              seed=cfg.seed + 10_000)  # exact ρ(π) on finite/... ids
+                              seed=cfg.seed + 10_000,  # exact ρ(π) on finite/... ids
+                              policy=cfg.eval.policy)
 
     # shared parameters and shared optimizer statistics
     actor.share_memory()

@@ -184,7 +184,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     # 5. evaluation: exact ρ(π) on a finite MDP, else the deterministic policy on
     #    separate envs seeded seed + 10000
     evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
-                              seed=cfg.seed + 10_000, device=device)
+                              seed=cfg.seed + 10_000, device=device,
+                              policy=cfg.eval.policy)
 
     tracker = Tracker(run, algorithm="reps", env_id=cfg.env.id,
                       total_frames=cfg.collector.total_frames, evaluate=evaluate,

@@ -31,6 +31,8 @@ eval:
   interval_frames: 100000
   episodes: 4
   max_steps: 10000
+  policy: sample               # the sampled policy: Breakout waits for FIRE after each lost
+                               # life, and a mode that is not FIRE never serves (docs/trpo.md)
 
 checkpoint:
   interval: 20

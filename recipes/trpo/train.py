@@ -177,7 +177,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         + (", vine)" if cfg.sampling == "vine" else ")"),
         env_id=cfg.env.id, total_frames=cfg.collector.total_frames,
         evaluate=make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
-                                seed=cfg.seed + 10_000, device=device),
+                                seed=cfg.seed + 10_000, device=device,
+                                policy=cfg.eval.policy),
         eval_interval=cfg.eval.interval_frames, logger_backend=cfg.logger.backend,
         frames=frames, curve=curve,
     )

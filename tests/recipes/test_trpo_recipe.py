@@ -68,6 +68,7 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
     [
         ("foo=1", "Could not override 'foo'"),
         ("optim.max_kl=0", "optim.max_kl: must be > 0"),
+        ("eval.policy=greedy", "eval.policy: one of ['mode', 'sample'], got 'greedy'"),
         ("env.id=CartPol-v1", "env.id: unknown gymnasium environment 'CartPol-v1'"),
         ("model.policy=gaussian", "model.policy: a gaussian policy cannot serve the discrete"),
         ("loss.kl_direction=sideways", "loss.kl_direction: forward or reverse"),

@@ -11,6 +11,7 @@ from omegaconf import DictConfig
 
 from torchrl_mirror.envs import check_env_id
 from torchrl_mirror.training.cli import ConfigError, check
+from torchrl_mirror.training.evaluation import EVAL_POLICIES
 from torchrl_mirror.training.tracker import LOGGER_BACKENDS
 
 __all__ = ["check_common", "resolve_device", "configured_actor"]
@@ -45,6 +46,8 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
               f"must be ≥ {batch_key}={fpb}, got {cfg.collector.total_frames}")
     check(cfg.eval.interval_frames > 0 and cfg.eval.episodes >= 1 and cfg.eval.max_steps >= 1,
           "eval", "interval_frames, episodes and max_steps must be positive")
+    check(cfg.eval.policy in EVAL_POLICIES, "eval.policy",
+          f"one of {sorted(EVAL_POLICIES)}, got {cfg.eval.policy!r}")
     check(cfg.logger.backend in LOGGER_BACKENDS, "logger.backend",
           f"csv, tensorboard or none, got {cfg.logger.backend!r}")
     if cfg.logger.backend == "tensorboard":

@@ -1,4 +1,5 @@
-"""Deterministic evaluation on separate, separately seeded environments."""
+"""Evaluation on separate, separately seeded environments: the deterministic policy (its
+mode) by default, or the sampled policy."""
 
 from __future__ import annotations
 
@@ -7,22 +8,28 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-__all__ = ["evaluate_policy", "exact_average_reward", "make_evaluator"]
+__all__ = ["EVAL_POLICIES", "evaluate_policy", "exact_average_reward", "make_evaluator"]
+
+EVAL_POLICIES = {"mode": ExplorationType.DETERMINISTIC, "sample": ExplorationType.RANDOM}
 
 
 @torch.no_grad()
-def evaluate_policy(actor: TensorDictModule, env: EnvBase, max_steps: int) -> float:
+def evaluate_policy(actor: TensorDictModule, env: EnvBase, max_steps: int,
+                    policy: str = "mode") -> float:
     """Mean return of the first episode of each copy of the batched ``env`` under the
-    actor's deterministic action (the mode), at most ``max_steps`` steps each.
+    actor's deterministic action (``policy="mode"``) or a sampled one (``"sample"``), at
+    most ``max_steps`` steps each.
 
     Steps one transition at a time and keeps nothing but the running returns, so memory
     stays flat however long the episodes (a pixel rollout of 10,000 steps would hold
     gigabytes). An episode still running at ``max_steps`` counts with its return so far.
     """
+    if policy not in EVAL_POLICIES:
+        raise ValueError(f"eval.policy must be one of {sorted(EVAL_POLICIES)}, got {policy!r}")
     n = env.batch_size.numel() if env.batch_size else 1
     returns = torch.zeros(n, dtype=torch.float64)
     finished = torch.zeros(n, dtype=torch.bool)
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
+    with set_exploration_type(EVAL_POLICIES[policy]):
         td = env.reset()
         for _ in range(max_steps):
             # finished copies are reset by the env and their later episodes ignored
@@ -48,14 +55,15 @@ def exact_average_reward(actor: TensorDictModule, mdp) -> float:
 
 
 def make_evaluator(actor: TensorDictModule, env_id: str, episodes: int, max_steps: int,
-                   seed: int, device="cpu"):
+                   seed: int, device="cpu", policy: str = "mode"):
     """The recipes' evaluation: on ``finite/...`` ids the exact average reward ρ(π);
-    otherwise the deterministic policy's mean return over ``episodes`` separate envs
-    seeded ``seed`` (the protocol uses seed + 10000)."""
+    otherwise the mean return of the deterministic (``policy="mode"``, the protocol's) or
+    sampled (``"sample"``) policy over ``episodes`` separate envs seeded ``seed`` (the
+    protocol uses seed + 10000)."""
     from torchrl_mirror.envs import is_finite, make_env, parse_finite_id
 
     if is_finite(env_id):
         mdp = parse_finite_id(env_id)
         return lambda: exact_average_reward(actor, mdp)
     eval_env = make_env(env_id, episodes, seed=seed, device=device)
-    return lambda: evaluate_policy(actor, eval_env, max_steps)
+    return lambda: evaluate_policy(actor, eval_env, max_steps, policy)
