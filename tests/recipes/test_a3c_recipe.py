@@ -34,18 +34,25 @@ def summary_of(run_dir: Path) -> dict:
 
 
 def start_long_run(run_dir: Path) -> tuple[subprocess.Popen, list[int]]:
-    """A run far from its budget, returned once its workers are training."""
+    """A run far from its budget, returned once its workers have trained 2,000 frames
+    (its first periodic checkpoint), however loaded the machine."""
     proc = subprocess.Popen(command(run_dir, "collector.total_frames=10000000",
-                                    "eval.interval_frames=1000000"),
+                                    "eval.interval_frames=1000000",
+                                    "checkpoint.interval_frames=2000"),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    deadline = time.monotonic() + 120
-    while not (run_dir / "workers.json").exists():
+    deadline = time.monotonic() + 180
+    while not list((run_dir / "checkpoints").glob("frames_*.pt")):
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1]
         time.sleep(0.2)
     pids = json.loads((run_dir / "workers.json").read_text())["pids"]
-    time.sleep(8)  # workers import, build their envs, and train for a few seconds
     assert proc.poll() is None
     return proc, pids
+
+
+def written_since(folder: Path, since_ns: int) -> list[Path]:
+    """The checkpoints written at or after ``since_ns`` (time.time_ns()), oldest first."""
+    return sorted((p for p in folder.glob("frames_*.pt") if p.stat().st_mtime_ns >= since_ns),
+                  key=lambda p: p.stat().st_mtime_ns)
 
 
 def alive(pid: int) -> bool:
@@ -70,24 +77,28 @@ def test_two_workers_update_the_shared_model_and_the_return_rises(tmp_path):
 
 def test_a_killed_worker_ends_the_run_with_its_rank_a_checkpoint_and_status_1(tmp_path):
     proc, pids = start_long_run(tmp_path / "run")
+    signalled = time.time_ns()
     os.kill(pids[1], signal.SIGKILL)
     killed = time.monotonic()
     _, stderr = proc.communicate(timeout=60)
     assert time.monotonic() - killed < 15  # noticed within seconds, never a hang
     assert proc.returncode == 1
     assert "error: worker 1 failed: killed by signal 9 (SIGKILL)" in stderr
-    assert list((tmp_path / "run" / "checkpoints").glob("frames_*.pt"))
+    assert written_since(tmp_path / "run" / "checkpoints", signalled)  # saved on failure
     assert not alive(pids[0])  # the other worker was stopped too
 
 
 def test_ctrl_c_stops_every_worker_and_leaves_a_resumable_checkpoint(tmp_path):
     proc, pids = start_long_run(tmp_path / "a")
+    signalled = time.time_ns()
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr[-2000:]
     assert "every worker stopped; resume with checkpoint.resume=" in stderr
     assert not any(alive(pid) for pid in pids)
-    (ckpt,) = (tmp_path / "a" / "checkpoints").glob("frames_*.pt")
+    written = written_since(tmp_path / "a" / "checkpoints", signalled)
+    assert written, "Ctrl-C wrote no checkpoint"
+    ckpt = written[-1]  # the one Ctrl-C wrote
     saved = torch.load(ckpt, weights_only=False)["frames"]
     assert saved > 0
     resumed = run(tmp_path / "b", f"collector.total_frames={saved + 2000}",
