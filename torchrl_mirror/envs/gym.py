@@ -34,7 +34,6 @@ from torchrl.envs import (
     GymWrapper,
     Resize,
     RewardSum,
-    StepCounter,
     ToTensorImage,
     TransformedEnv,
 )
@@ -89,8 +88,9 @@ def make_env(
 ) -> EnvBase:
     """A batched TorchRL env over ``num_envs`` copies of ``env_id``.
 
-    Observations are under ``"observation"``; ``"episode_reward"`` (RewardSum) and
-    ``"step_count"`` (StepCounter) track episodes. Atari ids (``ALE/...``) get the
+    Observations are under ``"observation"``; ``"episode_reward"`` (RewardSum) tracks
+    episodes (there is no StepCounter: nothing reads a step count, and on CartPole it
+    cost 4% of the collector's frames/s). Atari ids (``ALE/...``) get the
     seed's pixel pipeline and v5's sticky actions / frame skip unless overridden.
     """
     check_env_id(env_id)
@@ -99,7 +99,7 @@ def make_env(
     if is_finite(env_id):  # a known finite MDP: continuing, exact ρ(π) available
         env = FiniteMDPEnv(parse_finite_id(env_id), batch_size=[num_envs], seed=seed,
                            device=device)
-        return TransformedEnv(env, Compose(RewardSum(), StepCounter()))
+        return TransformedEnv(env, Compose(RewardSum()))
     atari_kwargs = {"frameskip": frame_skip,
                     "repeat_action_probability": repeat_action_probability}
     vector = SyncVectorEnv([_single(env_id, atari_kwargs)] * num_envs,
@@ -115,7 +115,7 @@ def make_env(
         ]
     else:
         transforms.append(DoubleToFloat())
-    transforms += [RewardSum(), StepCounter()]
+    transforms.append(RewardSum())
     env = TransformedEnv(env, Compose(*transforms))
     if seed is not None:
         env.set_seed(seed)
