@@ -33,13 +33,20 @@ def summary_of(run_dir: Path) -> dict:
     return json.loads((run_dir / "summary.json").read_text())
 
 
+def default_sigint() -> None:
+    """In the child: SIGINT back to its default. A shell that starts pytest in the
+    background (``pytest &``) ignores SIGINT, and children inherit that."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start_long_run(run_dir: Path) -> tuple[subprocess.Popen, list[int]]:
     """A run far from its budget, returned once its workers have trained 2,000 frames
     (its first periodic checkpoint), however loaded the machine."""
     proc = subprocess.Popen(command(run_dir, "collector.total_frames=10000000",
                                     "eval.interval_frames=1000000",
                                     "checkpoint.interval_frames=2000"),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            preexec_fn=default_sigint)
     deadline = time.monotonic() + 180
     while not list((run_dir / "checkpoints").glob("frames_*.pt")):
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1]
@@ -47,6 +54,16 @@ def start_long_run(run_dir: Path) -> tuple[subprocess.Popen, list[int]]:
     pids = json.loads((run_dir / "workers.json").read_text())["pids"]
     assert proc.poll() is None
     return proc, pids
+
+
+def finish(proc: subprocess.Popen, timeout: float) -> tuple[str, str]:
+    """communicate(), killing the run if it does not end in time (no stray trainers)."""
+    try:
+        return proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise
 
 
 def written_since(folder: Path, since_ns: int) -> list[Path]:
@@ -80,7 +97,7 @@ def test_a_killed_worker_ends_the_run_with_its_rank_a_checkpoint_and_status_1(tm
     signalled = time.time_ns()
     os.kill(pids[1], signal.SIGKILL)
     killed = time.monotonic()
-    _, stderr = proc.communicate(timeout=60)
+    _, stderr = finish(proc, timeout=60)
     assert time.monotonic() - killed < 15  # noticed within seconds, never a hang
     assert proc.returncode == 1
     assert "error: worker 1 failed: killed by signal 9 (SIGKILL)" in stderr
@@ -92,7 +109,7 @@ def test_ctrl_c_stops_every_worker_and_leaves_a_resumable_checkpoint(tmp_path):
     proc, pids = start_long_run(tmp_path / "a")
     signalled = time.time_ns()
     proc.send_signal(signal.SIGINT)
-    _, stderr = proc.communicate(timeout=60)
+    _, stderr = finish(proc, timeout=60)
     assert proc.returncode == 130, stderr[-2000:]
     assert "every worker stopped; resume with checkpoint.resume=" in stderr
     assert not any(alive(pid) for pid in pids)
