@@ -11,9 +11,11 @@ torch thread:
 - raw: a gymnasium ``SyncVectorEnv`` of ``num_envs`` copies stepped with random actions
   (Breakout: v5's frame skip 4 and sticky actions, raw 210×160 RGB frames);
 - pipeline: ``torchrl_mirror.envs.make_env`` (SyncVectorEnv with DISABLED autoreset in
-  TorchRL's GymWrapper; Breakout with the seed's ToTensorImage → GrayScale → Resize(64) →
-  flatten) under ``torchrl.collectors.Collector`` with the recipe's actor, as
-  recipes/trpo/train.py builds it;
+  TorchRL's GymWrapper; Breakout with the seed's 64×64 grayscale frames, grayscale by the
+  emulator as the recipe does, and by TorchRL's GrayScale on RGB frames with
+  ``env.grayscale=transform``; ``torchrl_mirror/envs/atari.py``) under
+  ``torchrl.collectors.Collector`` with the recipe's actor, as recipes/trpo/train.py
+  builds it;
 - pipeline, random policy: the same collector with no policy (TorchRL's random policy),
   which separates the env side's cost from the policy's.
 
@@ -45,17 +47,18 @@ from torchrl_mirror.envs import make_env
 from torchrl_mirror.models import make_actor
 
 ROOT = Path(__file__).resolve().parents[1]
-CASES = [  # (env id, recipe config, target ratio)
-    ("CartPole-v1", "config", 0.30),
-    ("CartPole-v1", "config_fast", 0.30),
-    ("ALE/Breakout-v5", "config_atari", 0.70),
+CASES = [  # (env id, recipe config, overrides, target ratio)
+    ("CartPole-v1", "config", (), 0.30),
+    ("CartPole-v1", "config_fast", (), 0.30),
+    ("ALE/Breakout-v5", "config_atari", ("env.grayscale=transform",), 0.70),
+    ("ALE/Breakout-v5", "config_atari", (), 0.70),
 ]
-ENV_IDS = sorted({env_id for env_id, _, _ in CASES})
+ENV_IDS = sorted({case[0] for case in CASES})
 
 
-def recipe_config(name: str):
+def recipe_config(name: str, overrides=()):
     with initialize_config_dir(config_dir=str(ROOT / "recipes" / "trpo"), version_base=None):
-        return compose(config_name=name)
+        return compose(config_name=name, overrides=list(overrides))
 
 
 def raw_steps_per_s(env_id: str, num_envs: int, steps: int, seed: int = 0) -> float:
@@ -78,7 +81,7 @@ def raw_steps_per_s(env_id: str, num_envs: int, steps: int, seed: int = 0) -> fl
 
 def pipeline_frames_per_s(cfg, batches: int, with_policy: bool, seed: int = 0) -> float:
     """Frames/s of make_env + Collector as the TRPO recipe builds them (warm-up excluded)."""
-    env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed)
+    env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed, grayscale=cfg.env.grayscale)
     actor = None
     if with_policy:
         obs_dim = env.observation_spec["observation"].shape[-1]
@@ -98,40 +101,53 @@ def pipeline_frames_per_s(cfg, batches: int, with_policy: bool, seed: int = 0) -
     return frames / elapsed
 
 
-def measure(env_id: str, name: str, target: float, raw_steps: int, batches: int,
-            repeats: int) -> dict:
-    cfg = recipe_config(name)
+def measure(env_id: str, name: str, overrides: tuple, target: float, raw_steps: int,
+            batches: int, repeats: int) -> dict:
+    cfg = recipe_config(name, overrides)
     raw, pipe, rand = [], [], []
     for r in range(repeats):  # interleaved, so drift in the machine's load hits all three
         raw.append(raw_steps_per_s(env_id, cfg.env.num_envs, raw_steps, seed=r))
         pipe.append(pipeline_frames_per_s(cfg, batches, True, seed=r))
         rand.append(pipeline_frames_per_s(cfg, batches, False, seed=r))
     raw_m, pipe_m, rand_m = (statistics.median(x) for x in (raw, pipe, rand))
-    return {"env": env_id, "config": f"recipes/trpo/{name}.yaml",
+    return {"env": env_id, "config": " ".join([f"recipes/trpo/{name}.yaml", *overrides]),
             "num_envs": cfg.env.num_envs, "frames_per_batch": cfg.collector.frames_per_batch,
             "raw_steps_per_s": raw_m, "pipeline_frames_per_s": pipe_m,
             "pipeline_random_policy_frames_per_s": rand_m,
             "ratio": pipe_m / raw_m, "ratio_random_policy": rand_m / raw_m, "target": target,
-            "met": pipe_m / raw_m >= target,
+            "met": pipe_m / raw_m >= target, "date": str(date.today()),
             "samples": {"raw": raw, "pipeline": pipe, "pipeline_random_policy": rand}}
 
 
-def to_markdown(rows: list[dict], repeats: int, command: str) -> str:
+def merge(previous: list[dict], rows: list[dict]) -> list[dict]:
+    """This run's rows, and the previous file's rows of the cases it did not measure
+    (``--envs`` a subset), in CASES order: each keeps its own date and command."""
+    measured = {r["config"] for r in rows}
+    kept = [r for r in previous if r["config"] not in measured]
+    order = {" ".join([f"recipes/trpo/{name}.yaml", *ov]): i
+             for i, (_, name, ov, _) in enumerate(CASES)}
+    return sorted(kept + rows, key=lambda r: order.get(r["config"], len(order)))
+
+
+def to_markdown(rows: list[dict]) -> str:
     lines = [
-        f"Collection ceiling, one torch thread, median of {repeats}. {date.today()}, "
-        f"{platform.machine()}, torch {torch.__version__}, gymnasium {gym.__version__}. "
-        f"Command: `{command}`.",
+        "Collection ceiling, one torch thread, each figure the median of the row's repeats "
+        f"(its date, repeats and command beside it). {platform.machine()}, torch "
+        f"{torch.__version__}, gymnasium {gym.__version__}. Ratios compare measurements "
+        "taken in turn within one run.",
         "",
         "| env (recipe config) | envs × frames/batch | raw gymnasium steps/s | pipeline "
-        "frames/s | pipeline ÷ raw | target | met | pipeline, random policy ÷ raw |",
-        "|---|---|---|---|---|---|---|---|",
+        "frames/s | pipeline ÷ raw | target | met | pipeline, random policy ÷ raw | date, "
+        "command |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['env']} (`{r['config']}`) | {r['num_envs']} × {r['frames_per_batch']:,} "
             f"| {r['raw_steps_per_s']:,.0f} | {r['pipeline_frames_per_s']:,.0f} "
             f"| {100 * r['ratio']:.1f}% | ≥ {100 * r['target']:.0f}% "
-            f"| {'yes' if r['met'] else '**no**'} | {100 * r['ratio_random_policy']:.1f}% |")
+            f"| {'yes' if r['met'] else '**no**'} | {100 * r['ratio_random_policy']:.1f}% "
+            f"| {r.get('date', '?')}, ×{r.get('repeats', '?')}, `{r.get('command', '?')}` |")
     return "\n".join(lines) + "\n"
 
 
@@ -153,14 +169,14 @@ def main(argv=None) -> list[dict]:
     for env_id in chosen:
         if env_id not in ENV_IDS:
             parser.error(f"--envs: {env_id!r} is not one of {ENV_IDS}")
-    for env_id, name, target in [case for case in CASES if case[0] in chosen]:
+    for env_id, name, overrides, target in [case for case in CASES if case[0] in chosen]:
         atari = env_id.startswith("ALE/")
         raw_steps = args.raw_steps or ((2_000 if atari else 20_000) if args.quick
                                        else (8_000 if atari else 100_000))
         batches = args.batches or ((1 if atari else 4) if args.quick else (3 if atari else 20))
-        rows.append(measure(env_id, name, target, raw_steps, batches, repeats))
+        rows.append(measure(env_id, name, overrides, target, raw_steps, batches, repeats))
         r = rows[-1]
-        print(f"{env_id} ({name}): raw {r['raw_steps_per_s']:,.0f} steps/s, pipeline "
+        print(f"{env_id} ({r['config']}): raw {r['raw_steps_per_s']:,.0f} steps/s, pipeline "
               f"{r['pipeline_frames_per_s']:,.0f} frames/s ({100 * r['ratio']:.1f}%, target "
               f"{100 * r['target']:.0f}%)", flush=True)
     shown = list(sys.argv[1:] if argv is None else argv)
@@ -168,9 +184,13 @@ def main(argv=None) -> list[dict]:
         i = shown.index("--out")
         del shown[i:i + 2]
     command = " ".join(["bash .ci/venv python benchmarks/collection_ceiling.py", *shown])
+    for r in rows:
+        r["command"], r["repeats"] = command, repeats
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "collection_ceiling.json").write_text(json.dumps(rows, indent=1) + "\n")
-    md = to_markdown(rows, repeats, command)
+    saved = args.out / "collection_ceiling.json"
+    rows = merge(json.loads(saved.read_text()) if saved.exists() else [], rows)
+    saved.write_text(json.dumps(rows, indent=1) + "\n")
+    md = to_markdown(rows)
     (args.out / "collection_ceiling.md").write_text(md)
     print(md)
     return rows

@@ -168,6 +168,26 @@ def test_collection_ceiling_reports_ratios(tmp_path):
     assert "| CartPole-v1 (`recipes/trpo/config_fast.yaml`) | 128 × 4,096 |" in md
 
 
+def test_collection_ceiling_keeps_the_rows_it_did_not_measure(tmp_path):
+    breakout = {"env": "ALE/Breakout-v5", "config": "recipes/trpo/config_atari.yaml",
+                "num_envs": 8, "frames_per_batch": 4096, "raw_steps_per_s": 100.0,
+                "pipeline_frames_per_s": 50.0, "pipeline_random_policy_frames_per_s": 60.0,
+                "ratio": 0.5, "ratio_random_policy": 0.6, "target": 0.7, "met": False,
+                "date": "2026-01-01", "command": "earlier", "repeats": 3}
+    stale = dict(breakout, env="CartPole-v1", config="recipes/trpo/config.yaml", ratio=9.0)
+    (tmp_path / "collection_ceiling.json").write_text(json.dumps([breakout, stale]))
+    rows = collection_ceiling.main(["--envs", "CartPole-v1", "--raw-steps", "800",
+                                    "--batches", "1", "--repeats", "1", "--out", str(tmp_path)])
+    # CASES order; the CartPole row measured now replaces the stale one, Breakout's stays
+    assert [r["config"] for r in rows] == ["recipes/trpo/config.yaml",
+                                          "recipes/trpo/config_fast.yaml",
+                                          "recipes/trpo/config_atari.yaml"]
+    assert rows[0]["ratio"] != 9.0 and rows[0]["repeats"] == 1
+    assert rows[2] == breakout
+    md = (tmp_path / "collection_ceiling.md").read_text()
+    assert "| 2026-01-01, ×3, `earlier` |" in md
+
+
 FAKE_RECIPE = '''
 import json, sys
 from pathlib import Path

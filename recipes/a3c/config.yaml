@@ -16,6 +16,8 @@ env:
   id: CartPole-v1
   num_envs: 4                # environments per worker, stepped as one batch
                              # (1 as in the paper: ~4× fewer frames/s on CartPole)
+  grayscale: emulator        # ALE ids: emulator (ALE renders grayscale) | transform
+                             # (RGB frames → TorchRL GrayScale); torchrl_mirror/envs/atari.py
 
 collector:
   t_max: 5                   # rollout length per update (the paper's t_max)

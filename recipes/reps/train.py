@@ -120,7 +120,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     device = resolve_device(cfg.device)
 
     # 1. environments (finite MDPs are evaluated exactly, gym envs on seeded copies)
-    env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device)
+    env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device,
+                   grayscale=cfg.env.grayscale)
     obs_dim = env.observation_spec["observation"].shape[-1]
     mdp = env.base_env.mdp if is_finite(cfg.env.id) else None
 
@@ -185,7 +186,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     #    separate envs seeded seed + 10000
     evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
                               seed=cfg.seed + 10_000, device=device,
-                              policy=cfg.eval.policy)
+                              policy=cfg.eval.policy, grayscale=cfg.env.grayscale)
 
     tracker = Tracker(run, algorithm="reps", env_id=cfg.env.id,
                       total_frames=cfg.collector.total_frames, evaluate=evaluate,

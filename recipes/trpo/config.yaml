@@ -9,6 +9,8 @@ threads: 1                   # torch CPU threads
 env:
   id: CartPole-v1            # any gymnasium id; ALE/... ids get the seed's pixel pipeline
   num_envs: 8                # copies stepped together in one SyncVectorEnv
+  grayscale: emulator        # ALE ids: emulator (ALE renders grayscale) | transform
+                             # (RGB frames → TorchRL GrayScale); torchrl_mirror/envs/atari.py
 
 collector:
   frames_per_batch: 1024     # frames per TRPO iteration, all copies together

@@ -1,6 +1,7 @@
-# The seed's setup (§4.2.3): ALE/Breakout-v5 frames → ToTensorImage → GrayScale →
-# Resize(64, 64) → flattened 4096-vector; policy: one 64-unit layer and a softmax over the
-# actions (262,468 parameters on Breakout). Space Invaders: env.id=ALE/SpaceInvaders-v5.
+# The seed's setup (§4.2.3): ALE/Breakout-v5 frames in grayscale (rendered so by ALE;
+# env.grayscale=transform: RGB → TorchRL's GrayScale) → ToTensorImage → Resize(64, 64) →
+# flattened 4096-vector; policy: one 64-unit layer and a softmax over the actions (262,468
+# parameters on Breakout). Space Invaders: env.id=ALE/SpaceInvaders-v5.
 defaults:
   - config
   - _self_

@@ -90,7 +90,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     device = resolve_device(cfg.device)
 
     # 1. environments: training copies, and separate evaluation copies seeded seed + 10000
-    env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device)
+    env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device,
+                   grayscale=cfg.env.grayscale)
     obs_dim = env.observation_spec["observation"].shape[-1]
 
     # 2. policy and value networks
@@ -143,7 +144,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     if cfg.sampling == "vine":
         vine = VineSampler(cfg.env.id, actor, n_states=cfg.vine.n_states,
                            rollout_length=cfg.vine.rollout_length, stride=cfg.vine.stride,
-                           gamma=cfg.loss.gamma, seed=cfg.seed)
+                           gamma=cfg.loss.gamma, seed=cfg.seed,
+                           grayscale=cfg.env.grayscale)
 
         def vine_batches():
             while frames < cfg.collector.total_frames:
@@ -159,7 +161,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         if not ray.is_initialized():
             ray.init(log_to_driver=False, include_dashboard=False)
         collector = Collector(
-            partial(make_env, cfg.env.id, cfg.env.num_envs, cfg.seed), actor,
+            partial(make_env, cfg.env.id, cfg.env.num_envs, cfg.seed,
+                    grayscale=cfg.env.grayscale), actor,
             backend="ray", num_collectors=cfg.collector.num_collectors, sync=True,
             frames_per_batch=cfg.collector.frames_per_batch,
             total_frames=cfg.collector.total_frames - frames,
@@ -178,7 +181,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         env_id=cfg.env.id, total_frames=cfg.collector.total_frames,
         evaluate=make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
                                 seed=cfg.seed + 10_000, device=device,
-                                policy=cfg.eval.policy),
+                                policy=cfg.eval.policy, grayscale=cfg.env.grayscale),
         eval_interval=cfg.eval.interval_frames, logger_backend=cfg.logger.backend,
         frames=frames, curve=curve,
     )

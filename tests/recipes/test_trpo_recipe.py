@@ -72,6 +72,7 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
         ("env.id=CartPol-v1", "env.id: unknown gymnasium environment 'CartPol-v1'"),
         ("model.policy=gaussian", "model.policy: a gaussian policy cannot serve the discrete"),
         ("loss.kl_direction=sideways", "loss.kl_direction: forward or reverse"),
+        ("env.grayscale=color", "env.grayscale: one of ['emulator', 'transform'], got 'color'"),
         ("collector.frames_per_batch=1001", "collector.frames_per_batch: must be a positive"),
         ("checkpoint.resume=/nonexistent/ckpt.pt", "checkpoint.resume: no such file"),
     ],

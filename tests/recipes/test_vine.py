@@ -88,7 +88,7 @@ def test_atari_vine_sees_the_seed_pipeline_and_shares_random_numbers():
     assert batch["observation"].shape == (2, 4096) and batch["advantage_per_action"].shape == (2, 4)
     # the branches' observations come from the same TorchRL pipeline as make_env's
     start = make_env("ALE/Breakout-v5", 1, seed=0).reset()["observation"][0]
-    raw, _ = gym.make("ALE/Breakout-v5").reset(seed=0)
+    raw, _ = gym.make("ALE/Breakout-v5", obs_type="grayscale").reset(seed=0)
     assert torch.allclose(torch.as_tensor(vine._observe(raw[None])[0]), start, atol=1e-6)
     # two samplers with the same seed and actor give the same batch (common random numbers)
     again = VineSampler("ALE/Breakout-v5", actor, n_states=2, rollout_length=4, stride=2,

@@ -11,8 +11,9 @@ Ids ``finite/RiverSwim-6`` and ``finite/Garnet-20-4-3-s0`` build a
 :class:`~torchrl_mirror.envs.FiniteMDPEnv` (continuing, one-hot observations), whose
 exact model lets a recipe report the exact average reward of its policy.
 
-Atari uses TorchRL's transforms, as the seed describes (§4.2.3): ``ToTensorImage`` →
-``GrayScale`` → ``Resize(64, 64)`` → ``FlattenObservation``: a 4096-vector in [0, 1].
+Atari frames become the seed's 64×64 grayscale 4096-vector in [0, 1] (§4.2.3), with the
+grayscale done by the emulator (``grayscale="emulator"``, the default) or by TorchRL's
+``GrayScale`` on RGB frames (``"transform"``); :mod:`torchrl_mirror.envs.atari` has both.
 
 Example:
     >>> env = make_env("CartPole-v1", num_envs=4, seed=0)
@@ -29,15 +30,12 @@ from torchrl.envs import (
     Compose,
     DoubleToFloat,
     EnvBase,
-    FlattenObservation,
-    GrayScale,
     GymWrapper,
-    Resize,
     RewardSum,
-    ToTensorImage,
     TransformedEnv,
 )
 
+from torchrl_mirror.envs.atari import atari_make_kwargs, atari_transforms, check_grayscale
 from torchrl_mirror.envs.finite_ids import is_finite, parse_finite_id
 from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
 
@@ -85,34 +83,32 @@ def make_env(
     frame_skip: int = 4,
     repeat_action_probability: float = 0.25,
     image_size: int = 64,
+    grayscale: str = "emulator",
 ) -> EnvBase:
     """A batched TorchRL env over ``num_envs`` copies of ``env_id``.
 
     Observations are under ``"observation"``; ``"episode_reward"`` (RewardSum) tracks
     episodes (there is no StepCounter: nothing reads a step count, and on CartPole it
     cost 4% of the collector's frames/s). Atari ids (``ALE/...``) get the
-    seed's pixel pipeline and v5's sticky actions / frame skip unless overridden.
+    seed's pixel pipeline (``grayscale``: ``"emulator"`` or ``"transform"``, see
+    :mod:`torchrl_mirror.envs.atari`) and v5's sticky actions / frame skip unless
+    overridden.
     """
     check_env_id(env_id)
     if num_envs < 1:
         raise ValueError(f"env.num_envs must be ≥ 1, got {num_envs}")
+    check_grayscale(grayscale)
     if is_finite(env_id):  # a known finite MDP: continuing, exact ρ(π) available
         env = FiniteMDPEnv(parse_finite_id(env_id), batch_size=[num_envs], seed=seed,
                            device=device)
         return TransformedEnv(env, Compose(RewardSum()))
-    atari_kwargs = {"frameskip": frame_skip,
-                    "repeat_action_probability": repeat_action_probability}
+    atari_kwargs = atari_make_kwargs(frame_skip, repeat_action_probability, grayscale)
     vector = SyncVectorEnv([_single(env_id, atari_kwargs)] * num_envs,
                            autoreset_mode=AutoresetMode.DISABLED)
     env = GymWrapper(vector, device=device)
     transforms = []
     if is_atari(env_id):
-        transforms += [
-            ToTensorImage(in_keys=["observation"]),
-            GrayScale(in_keys=["observation"]),
-            Resize(image_size, image_size, in_keys=["observation"]),
-            FlattenObservation(-3, -1, in_keys=["observation"]),
-        ]
+        transforms += atari_transforms(image_size, grayscale)
     else:
         transforms.append(DoubleToFloat())
     transforms.append(RewardSum())

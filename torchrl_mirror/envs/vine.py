@@ -4,8 +4,9 @@ tried from each, short rollouts from restored simulator states with common rando
 1. **Trunk.** The policy runs for ``n_states · stride`` steps; every ``stride``-th state
    joins the rollout set, with a snapshot of the simulator (ALE ``cloneState`` with its
    RNG, restored into one emulator per branch; a deep copy of a classic-control env).
-   ALE frames pass through the seed's pipeline (TorchRL's ToTensorImage → GrayScale →
-   Resize(64) → flatten, as in ``make_env``) before the policy sees them.
+   ALE frames pass through the seed's pipeline (``make_env``'s, from
+   :mod:`torchrl_mirror.envs.atari`, with the same ``grayscale`` mode) before the policy
+   sees them.
 2. **Branches.** From each snapshot, every action a is taken once, then the policy for
    ``rollout_length − 1`` more steps. All branches of one state share their random numbers
    (the same generator seed for the policy, the same simulator RNG state), so the
@@ -38,9 +39,10 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
-from torchrl.envs import Compose, FlattenObservation, GrayScale, Resize, ToTensorImage
+from torchrl.envs import Compose
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from torchrl_mirror.envs.atari import atari_make_kwargs, atari_transforms
 from torchrl_mirror.envs.gym import check_env_id, is_atari
 
 __all__ = ["VineSampler"]
@@ -66,16 +68,6 @@ class _Snapshot:
             target.unwrapped.ale.restoreState(self.state)
             return target
         return copy.deepcopy(self.state)
-
-
-def _atari_pipeline(image_size: int):
-    """The seed's pixel pipeline as TorchRL transforms, the same as ``make_env``'s."""
-    return Compose(
-        ToTensorImage(in_keys=["observation"]),
-        GrayScale(in_keys=["observation"]),
-        Resize(image_size, image_size, in_keys=["observation"]),
-        FlattenObservation(-3, -1, in_keys=["observation"]),
-    )
 
 
 class VineSampler:
@@ -112,8 +104,10 @@ class VineSampler:
         self.gamma, self.seed = float(gamma), int(seed)
         self.atari = is_atari(env_id)
         if self.atari:  # make_env's settings: frame skip 4, sticky actions 0.25
-            make_kwargs = {"frameskip": 4, "repeat_action_probability": 0.25, **make_kwargs}
-            self._pipeline = _atari_pipeline(make_kwargs.pop("image_size", 64))
+            image_size = make_kwargs.pop("image_size", 64)
+            grayscale = make_kwargs.pop("grayscale", "emulator")
+            make_kwargs = {**atari_make_kwargs(4, 0.25, grayscale), **make_kwargs}
+            self._pipeline = Compose(*atari_transforms(image_size, grayscale))
         self._make_kwargs = make_kwargs
         self._trunk = gym.make(env_id, **make_kwargs)
         if not isinstance(self._trunk.action_space, gym.spaces.Discrete):
@@ -133,7 +127,7 @@ class VineSampler:
 
     def _observe(self, raw: np.ndarray) -> np.ndarray:
         """Observations as the policy sees them: float32, and for ALE the seed's 64×64
-        grayscale pipeline applied to the raw RGB frames [B, 210, 160, 3]."""
+        pipeline applied to the raw frames ([B, 210, 160] or [B, 210, 160, 3])."""
         if not self.atari:
             return np.asarray(raw, dtype=np.float32)
         td = TensorDict({"observation": torch.as_tensor(np.asarray(raw))}, [len(raw)])

@@ -10,6 +10,7 @@ import torch
 from omegaconf import DictConfig
 
 from torchrl_mirror.envs import check_env_id
+from torchrl_mirror.envs.atari import GRAYSCALE_MODES
 from torchrl_mirror.training.cli import ConfigError, check
 from torchrl_mirror.training.evaluation import EVAL_POLICIES
 from torchrl_mirror.training.tracker import LOGGER_BACKENDS
@@ -37,6 +38,8 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
         raise ConfigError(str(err)) from None
     check(isinstance(cfg.env.num_envs, int) and cfg.env.num_envs >= 1, "env.num_envs",
           f"must be an integer ≥ 1, got {cfg.env.num_envs}")
+    check(cfg.env.grayscale in GRAYSCALE_MODES, "env.grayscale",
+          f"one of {list(GRAYSCALE_MODES)}, got {cfg.env.grayscale!r}")
     if batch_key is not None:
         fpb = cfg.collector.frames_per_batch
         check(isinstance(fpb, int) and fpb >= cfg.env.num_envs and fpb % cfg.env.num_envs == 0,

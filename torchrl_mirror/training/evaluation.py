@@ -55,15 +55,16 @@ def exact_average_reward(actor: TensorDictModule, mdp) -> float:
 
 
 def make_evaluator(actor: TensorDictModule, env_id: str, episodes: int, max_steps: int,
-                   seed: int, device="cpu", policy: str = "mode"):
+                   seed: int, device="cpu", policy: str = "mode", **env_options):
     """The recipes' evaluation: on ``finite/...`` ids the exact average reward ρ(π);
     otherwise the mean return of the deterministic (``policy="mode"``, the protocol's) or
     sampled (``"sample"``) policy over ``episodes`` separate envs seeded ``seed`` (the
-    protocol uses seed + 10000)."""
+    protocol uses seed + 10000). ``env_options`` go to ``make_env`` (``grayscale=`` for
+    ALE ids: evaluate on the frames the policy trained on)."""
     from torchrl_mirror.envs import is_finite, make_env, parse_finite_id
 
     if is_finite(env_id):
         mdp = parse_finite_id(env_id)
         return lambda: exact_average_reward(actor, mdp)
-    eval_env = make_env(env_id, episodes, seed=seed, device=device)
+    eval_env = make_env(env_id, episodes, seed=seed, device=device, **env_options)
     return lambda: evaluate_policy(actor, eval_env, max_steps, policy)

@@ -1,0 +1,61 @@
+"""The seed's 64×64 grayscale Atari frames, built by the emulator or by TorchRL's
+GrayScale: the same observations, the same spec."""
+
+import numpy as np
+import pytest
+import torch
+
+from torchrl_mirror.envs import make_env
+from torchrl_mirror.envs.atari import atari_make_kwargs, atari_transforms
+
+
+def frames(grayscale: str, actions: list[int]) -> torch.Tensor:
+    """The observations of one Breakout copy (no sticky actions) under fixed actions."""
+    env = make_env("ALE/Breakout-v5", 1, seed=3, grayscale=grayscale,
+                   repeat_action_probability=0.0)
+    td = env.reset()
+    seen = [td["observation"][0]]
+    for a in actions:
+        td["action"] = torch.nn.functional.one_hot(torch.tensor([a]), 4)
+        step, td = env.step_and_maybe_reset(td)
+        seen.append(step["next", "observation"][0])
+    return torch.stack(seen)
+
+
+def test_emulator_and_transform_grayscale_give_the_same_frames_to_half_a_grey_level():
+    actions = [1, 2, 2, 3, 3, 1, 0, 2, 3, 1] * 6  # FIRE serves; the ball and paddle move
+    emulator, transform = frames("emulator", actions), frames("transform", actions)
+    assert emulator.shape == transform.shape == (len(actions) + 1, 64 * 64)
+    assert emulator.dtype == transform.dtype == torch.float32
+    assert emulator.min() >= 0.0 and emulator.max() <= 1.0
+    # ALE rounds ITU-R 601 luma to uint8 before the resize; TorchRL's GrayScale does not
+    assert (emulator - transform).abs().max() * 255 < 0.5
+    assert (emulator[1:] - emulator[:-1]).abs().sum() > 0  # the frames are not constant
+
+
+def test_both_modes_declare_the_observation_they_produce():
+    for grayscale in ("emulator", "transform"):
+        env = make_env("ALE/Breakout-v5", 2, seed=0, grayscale=grayscale)
+        spec = env.observation_spec["observation"]
+        assert spec.shape == (2, 4096) and spec.dtype == torch.float32
+        assert spec.is_in(env.reset()["observation"])
+
+
+def test_emulator_mode_asks_ale_for_grayscale_frames_and_keeps_v5_settings():
+    import ale_py
+    import gymnasium as gym
+
+    gym.register_envs(ale_py)
+    kwargs = atari_make_kwargs(4, 0.25, "emulator")
+    assert kwargs == {"frameskip": 4, "repeat_action_probability": 0.25, "obs_type": "grayscale"}
+    raw, _ = gym.make("ALE/Breakout-v5", **kwargs).reset(seed=0)
+    assert raw.shape == (210, 160) and raw.dtype == np.uint8
+    assert "obs_type" not in atari_make_kwargs(4, 0.25, "transform")
+    assert len(atari_transforms(64, "emulator")) == 3  # no GrayScale transform
+
+
+@pytest.mark.parametrize("bad", ["color", "rgb", ""])
+def test_an_unknown_grayscale_mode_is_refused_by_name(bad):
+    with pytest.raises(ValueError, match=r"env.grayscale must be one of \['emulator', "
+                                         rf"'transform'\], got '{bad}'"):
+        make_env("ALE/Breakout-v5", 1, grayscale=bad)
