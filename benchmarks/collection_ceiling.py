@@ -123,7 +123,8 @@ def merge(previous: list[dict], rows: list[dict]) -> list[dict]:
     """This run's rows, and the previous file's rows of the cases it did not measure
     (``--envs`` a subset), in CASES order: each keeps its own date and command."""
     measured = {r["config"] for r in rows}
-    kept = [r for r in previous if r["config"] not in measured]
+    # rows without a date and command predate per-row provenance (and env.grayscale): drop
+    kept = [r for r in previous if r["config"] not in measured and "date" in r and "command" in r]
     order = {" ".join([f"recipes/trpo/{name}.yaml", *ov]): i
              for i, (_, name, ov, _) in enumerate(CASES)}
     return sorted(kept + rows, key=lambda r: order.get(r["config"], len(order)))

@@ -175,7 +175,9 @@ def test_collection_ceiling_keeps_the_rows_it_did_not_measure(tmp_path):
                 "ratio": 0.5, "ratio_random_policy": 0.6, "target": 0.7, "met": False,
                 "date": "2026-01-01", "command": "earlier", "repeats": 3}
     stale = dict(breakout, env="CartPole-v1", config="recipes/trpo/config.yaml", ratio=9.0)
-    (tmp_path / "collection_ceiling.json").write_text(json.dumps([breakout, stale]))
+    undated = {k: v for k, v in breakout.items() if k not in ("date", "command")}
+    undated["config"] = "recipes/trpo/config_atari.yaml env.grayscale=transform"
+    (tmp_path / "collection_ceiling.json").write_text(json.dumps([breakout, stale, undated]))
     rows = collection_ceiling.main(["--envs", "CartPole-v1", "--raw-steps", "800",
                                     "--batches", "1", "--repeats", "1", "--out", str(tmp_path)])
     # CASES order; the CartPole row measured now replaces the stale one, Breakout's stays
@@ -183,7 +185,7 @@ def test_collection_ceiling_keeps_the_rows_it_did_not_measure(tmp_path):
                                           "recipes/trpo/config_fast.yaml",
                                           "recipes/trpo/config_atari.yaml"]
     assert rows[0]["ratio"] != 9.0 and rows[0]["repeats"] == 1
-    assert rows[2] == breakout
+    assert rows[2] == breakout  # and the undated row is dropped: no provenance
     md = (tmp_path / "collection_ceiling.md").read_text()
     assert "| 2026-01-01, ×3, `earlier` |" in md
 

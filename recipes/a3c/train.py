@@ -59,6 +59,7 @@ from torchrl_mirror.training import (
     WorkerPool,
     check,
     check_common,
+    check_same_env,
     configured_actor,
     load_checkpoint,
     make_evaluator,
@@ -251,6 +252,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     start_frames, curve, iterations, resumed_from = 0, EvalCurve(), [0] * cfg.workers, None
     if cfg.checkpoint.resume is not None:
         state = load_checkpoint(cfg.checkpoint.resume)
+        check_same_env(state, cfg)
         with torch.no_grad():
             for module, key in ((actor, "actor"), (critic, "critic")):
                 for p, v in zip(module.state_dict().values(), state[key].values(),
@@ -340,8 +342,8 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
     if not ray.is_initialized():
         ray.init(log_to_driver=False, include_dashboard=False)
     collector = Collector(
-        partial(make_env, cfg.env.id, cfg.env.num_envs, grayscale=cfg.env.grayscale), actor,
-        backend="ray",
+        partial(make_env, cfg.env.id, cfg.env.num_envs, grayscale=cfg.env.grayscale),
+        actor, backend="ray",
         num_collectors=cfg.workers, sync=False,
         frames_per_batch=cfg.collector.t_max * cfg.env.num_envs,
         total_frames=cfg.collector.total_frames - start_frames,

@@ -48,6 +48,7 @@ from torchrl_mirror.training import (
     Tracker,
     check,
     check_common,
+    check_same_env,
     configured_actor,
     fit_critic,
     load_checkpoint,
@@ -120,8 +121,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     device = resolve_device(cfg.device)
 
     # 1. environments (finite MDPs are evaluated exactly, gym envs on seeded copies)
-    env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device,
-                   grayscale=cfg.env.grayscale)
+    env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device)
     obs_dim = env.observation_spec["observation"].shape[-1]
     mdp = env.base_env.mdp if is_finite(cfg.env.id) else None
 
@@ -151,6 +151,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     frames, iteration, curve, resumed_from, diagnostics = 0, 0, EvalCurve(), None, []
     if cfg.checkpoint.resume is not None:
         state = load_checkpoint(cfg.checkpoint.resume)
+        check_same_env(state, cfg)
         actor.load_state_dict(state["actor"])
         dual.load_state_dict(state["dual"])
         if advantage_form:
@@ -186,7 +187,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     #    separate envs seeded seed + 10000
     evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
                               seed=cfg.seed + 10_000, device=device,
-                              policy=cfg.eval.policy, grayscale=cfg.env.grayscale)
+                              policy=cfg.eval.policy)
 
     tracker = Tracker(run, algorithm="reps", env_id=cfg.env.id,
                       total_frames=cfg.collector.total_frames, evaluate=evaluate,

@@ -38,6 +38,7 @@ from torchrl_mirror.training import (
     Tracker,
     check,
     check_common,
+    check_same_env,
     configured_actor,
     fit_critic,
     load_checkpoint,
@@ -116,6 +117,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     frames, iteration, curve, resumed_from, behaviour = 0, 0, EvalCurve(), None, []
     if cfg.checkpoint.resume is not None:
         state = load_checkpoint(cfg.checkpoint.resume)
+        check_same_env(state, cfg)
         actor.load_state_dict(state["actor"])
         critic.load_state_dict(state["critic"])
         critic_optim.load_state_dict(state["critic_optimizer"])

@@ -29,16 +29,19 @@ def test_emulator_and_transform_grayscale_give_the_same_frames_to_half_a_grey_le
     assert emulator.dtype == transform.dtype == torch.float32
     assert emulator.min() >= 0.0 and emulator.max() <= 1.0
     # ALE rounds ITU-R 601 luma to uint8 before the resize; TorchRL's GrayScale does not
-    assert (emulator - transform).abs().max() * 255 < 0.5
+    gap = (emulator - transform).abs().max() * 255
+    assert 0 < gap < 0.5  # not the same code path (the rounding shows), yet the same frames
     assert (emulator[1:] - emulator[:-1]).abs().sum() > 0  # the frames are not constant
 
 
-def test_both_modes_declare_the_observation_they_produce():
-    for grayscale in ("emulator", "transform"):
-        env = make_env("ALE/Breakout-v5", 2, seed=0, grayscale=grayscale)
-        spec = env.observation_spec["observation"]
-        assert spec.shape == (2, 4096) and spec.dtype == torch.float32
-        assert spec.is_in(env.reset()["observation"])
+@pytest.mark.parametrize("grayscale,raw_shape", [("emulator", (2, 210, 160)),
+                                                 ("transform", (2, 210, 160, 3))])
+def test_both_modes_declare_the_observation_they_produce(grayscale, raw_shape):
+    env = make_env("ALE/Breakout-v5", 2, seed=0, grayscale=grayscale)
+    assert env.base_env.observation_spec["observation"].shape == raw_shape  # ALE's frames
+    spec = env.observation_spec["observation"]
+    assert spec.shape == (2, 4096) and spec.dtype == torch.float32
+    assert spec.is_in(env.reset()["observation"])
 
 
 def test_emulator_mode_asks_ale_for_grayscale_frames_and_keeps_v5_settings():
@@ -59,3 +62,21 @@ def test_an_unknown_grayscale_mode_is_refused_by_name(bad):
     with pytest.raises(ValueError, match=r"env.grayscale must be one of \['emulator', "
                                          rf"'transform'\], got '{bad}'"):
         make_env("ALE/Breakout-v5", 1, grayscale=bad)
+
+
+def test_resuming_on_other_frames_or_another_env_is_refused():
+    from omegaconf import OmegaConf
+
+    from torchrl_mirror.training import ConfigError, check_same_env
+
+    cfg = OmegaConf.create({"env": {"id": "ALE/Breakout-v5", "grayscale": "emulator"}})
+    check_same_env({"config": {"env": {"id": "ALE/Breakout-v5", "grayscale": "emulator"}}}, cfg)
+    refused = (r"^checkpoint.resume: the checkpoint was trained with env.grayscale=transform, "
+               r"this run has env.grayscale=emulator \(add env.grayscale=transform\)$")
+    with pytest.raises(ConfigError, match=refused):
+        check_same_env({"config": {"env": {"id": "ALE/Breakout-v5"}}}, cfg)  # before the key
+    with pytest.raises(ConfigError, match="trained on env.id=ALE/Pong-v5, this run has env.id="
+                                          "ALE/Breakout-v5"):
+        check_same_env({"config": {"env": {"id": "ALE/Pong-v5", "grayscale": "emulator"}}}, cfg)
+    cartpole = OmegaConf.create({"env": {"id": "CartPole-v1", "grayscale": "transform"}})
+    check_same_env({"config": {"env": {"id": "CartPole-v1"}}}, cartpole)  # frames: ALE only

@@ -95,3 +95,25 @@ def test_atari_vine_sees_the_seed_pipeline_and_shares_random_numbers():
                         seed=0).sample()
     assert torch.equal(batch["q_values"], again["q_values"])
     assert torch.equal(batch["observation"], again["observation"])
+
+
+@pytest.mark.parametrize("grayscale", ["emulator", "transform"])
+def test_the_vine_builds_frames_the_way_make_env_is_told_to(grayscale):
+    from torchrl_mirror.envs import make_env
+
+    actor = make_actor(64 * 64, OneHot(4), [8])
+    vine = VineSampler("ALE/Breakout-v5", actor, n_states=1, rollout_length=1, stride=1,
+                       seed=0, grayscale=grayscale)
+    start = make_env("ALE/Breakout-v5", 1, seed=0, grayscale=grayscale).reset()["observation"]
+    raw, _ = vine._trunk.reset(seed=0)
+    assert raw.ndim == (2 if grayscale == "emulator" else 3)
+    assert torch.allclose(torch.as_tensor(vine._observe(raw[None])), start, atol=1e-6)
+
+
+def test_classic_control_vine_takes_and_ignores_the_atari_settings():
+    actor = make_actor(4, OneHot(2))
+    vine = VineSampler("CartPole-v1", actor, n_states=2, rollout_length=3, seed=0,
+                       grayscale="transform", image_size=32)  # as the recipe passes them
+    assert vine.sample()["observation"].shape == (2, 4)
+    with pytest.raises(ValueError, match="env.grayscale must be one of"):
+        VineSampler("CartPole-v1", actor, grayscale="rgb")

@@ -8,12 +8,12 @@ r"""The seed's Atari observation (§4.2.3): a 64×64 grayscale frame, flattened 
 - ``"transform"``: ALE's RGB frames through TorchRL's ``ToTensorImage`` → ``GrayScale``
   → ``Resize(64, 64)`` → ``FlattenObservation``, the seed's description word for word.
 
-The two agree to within a grey level or so: ALE uses the luminance weights of ITU-R 601
+The two agree to within half a grey level: ALE uses the luminance weights of ITU-R 601
 (0.299, 0.587, 0.114), the same as torchvision's ``rgb_to_grayscale`` (0.2989, 0.587,
-0.114), but quantises to uint8 before the resize. ``tests/recipes/test_envs.py`` checks
-the agreement. ``"emulator"`` is the cheaper one: on Breakout it skips building,
-converting and scaling three colour channels (``benchmarks/collection_ceiling.py``
-measures both).
+0.114), but rounds to uint8 before the resize. ``tests/recipes/test_atari_frames.py``
+checks the agreement along a Breakout rollout. ``"emulator"`` is the cheaper one: on
+Breakout it skips building, converting and scaling three colour channels
+(``benchmarks/collection_ceiling.py`` measures both).
 
 Example:
     >>> import gymnasium as gym, ale_py
@@ -57,6 +57,16 @@ def atari_transforms(image_size: int, grayscale: str) -> list[Transform]:
     with ``shape_tolerant=True`` only scales them (its last dim is not 3, so nothing is
     permuted), ``Resize`` treats the leading dims as channels, and the flatten takes the
     last two dims. ``"transform"`` frames are [..., H, W, 3].
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.envs import Compose
+        >>> frames = torch.zeros(2, 210, 160, dtype=torch.uint8)  # two emulator frames
+        >>> td = Compose(*atari_transforms(64, "emulator"))(
+        ...     TensorDict({"observation": frames}, [2]))
+        >>> td["observation"].shape
+        torch.Size([2, 4096])
     """
     check_grayscale(grayscale)
     keys = {"in_keys": ["observation"]}

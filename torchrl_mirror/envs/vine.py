@@ -42,7 +42,7 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import Compose
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from torchrl_mirror.envs.atari import atari_make_kwargs, atari_transforms
+from torchrl_mirror.envs.atari import atari_make_kwargs, atari_transforms, check_grayscale
 from torchrl_mirror.envs.gym import check_env_id, is_atari
 
 __all__ = ["VineSampler"]
@@ -81,6 +81,11 @@ class VineSampler:
         stride: trunk steps between two rollout-set states.
         gamma: discount of the branch returns.
         seed: seed of the trunk env and of the common random numbers.
+        grayscale: ALE ids: ``"emulator"`` or ``"transform"``, as ``make_env``'s (see
+            :mod:`torchrl_mirror.envs.atari`); ignored by other envs.
+        image_size: ALE ids: side of the square frame (64).
+        **make_kwargs: passed to ``gym.make`` (for ALE, over v5's frame skip 4 and
+            sticky actions 0.25).
     """
 
     def __init__(
@@ -92,9 +97,12 @@ class VineSampler:
         stride: int = 4,
         gamma: float = 0.99,
         seed: int = 0,
+        grayscale: str = "emulator",
+        image_size: int = 64,
         **make_kwargs,
     ) -> None:
         check_env_id(env_id)
+        check_grayscale(grayscale)
         for name, value in (("n_states", n_states), ("rollout_length", rollout_length),
                             ("stride", stride)):
             if not (isinstance(value, int) and value >= 1):
@@ -104,8 +112,6 @@ class VineSampler:
         self.gamma, self.seed = float(gamma), int(seed)
         self.atari = is_atari(env_id)
         if self.atari:  # make_env's settings: frame skip 4, sticky actions 0.25
-            image_size = make_kwargs.pop("image_size", 64)
-            grayscale = make_kwargs.pop("grayscale", "emulator")
             make_kwargs = {**atari_make_kwargs(4, 0.25, grayscale), **make_kwargs}
             self._pipeline = Compose(*atari_transforms(image_size, grayscale))
         self._make_kwargs = make_kwargs

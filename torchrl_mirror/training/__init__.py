@@ -2,6 +2,7 @@
 atomic checkpoints, deterministic evaluation, summaries and learning curves."""
 
 from torchrl_mirror.training.checkpoint import (
+    check_same_env,
     load_checkpoint,
     parameter_checksum,
     save_checkpoint,
@@ -26,6 +27,7 @@ __all__ = [
     "RunFolder",
     "save_checkpoint",
     "load_checkpoint",
+    "check_same_env",
     "parameter_checksum",
     "evaluate_policy",
     "exact_average_reward",

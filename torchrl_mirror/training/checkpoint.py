@@ -9,7 +9,7 @@ import torch
 
 from torchrl_mirror.training.run_folder import atomic_write_bytes
 
-__all__ = ["save_checkpoint", "load_checkpoint", "parameter_checksum"]
+__all__ = ["save_checkpoint", "load_checkpoint", "check_same_env", "parameter_checksum"]
 
 _FORMAT = "torchrl_mirror.checkpoint/1"
 
@@ -44,6 +44,24 @@ def load_checkpoint(path: str | Path, setting: str = "checkpoint.resume") -> dic
     if not isinstance(state, dict) or state.get("format") != _FORMAT:
         raise ConfigError(f"{setting}: {str(path)!r} is not a torchrl_mirror checkpoint")
     return state
+
+
+def check_same_env(state: dict, cfg, setting: str = "checkpoint.resume") -> None:
+    """Refuse to resume a checkpoint trained on another ``env.id``, or on Atari frames
+    built another way (``env.grayscale``; checkpoints from before that setting were
+    trained on RGB frames through TorchRL's GrayScale, i.e. ``transform``)."""
+    from torchrl_mirror.envs import is_atari
+    from torchrl_mirror.training.cli import ConfigError
+
+    saved = (state.get("config") or {}).get("env") or {}
+    if "id" in saved and saved["id"] != cfg.env.id:
+        raise ConfigError(f"{setting}: the checkpoint was trained on env.id={saved['id']}, "
+                          f"this run has env.id={cfg.env.id}")
+    if is_atari(cfg.env.id):
+        was, now = saved.get("grayscale", "transform"), cfg.env.grayscale
+        if was != now:
+            raise ConfigError(f"{setting}: the checkpoint was trained with env.grayscale={was}, "
+                              f"this run has env.grayscale={now} (add env.grayscale={was})")
 
 
 def parameter_checksum(module: torch.nn.Module) -> float:

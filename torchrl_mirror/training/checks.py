@@ -38,8 +38,9 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
         raise ConfigError(str(err)) from None
     check(isinstance(cfg.env.num_envs, int) and cfg.env.num_envs >= 1, "env.num_envs",
           f"must be an integer ≥ 1, got {cfg.env.num_envs}")
-    check(cfg.env.grayscale in GRAYSCALE_MODES, "env.grayscale",
-          f"one of {list(GRAYSCALE_MODES)}, got {cfg.env.grayscale!r}")
+    if "grayscale" in cfg.env:  # the recipes that take ALE ids
+        check(cfg.env.grayscale in GRAYSCALE_MODES, "env.grayscale",
+              f"one of {list(GRAYSCALE_MODES)}, got {cfg.env.grayscale!r}")
     if batch_key is not None:
         fpb = cfg.collector.frames_per_batch
         check(isinstance(fpb, int) and fpb >= cfg.env.num_envs and fpb % cfg.env.num_envs == 0,
