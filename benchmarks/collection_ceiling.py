@@ -9,7 +9,9 @@ For each case, with the TRPO recipe's own settings (``recipes/trpo/config.yaml``
 torch thread:
 
 - raw: a gymnasium ``SyncVectorEnv`` of ``num_envs`` copies stepped with random actions
-  (Breakout: v5's frame skip 4 and sticky actions, raw 210×160 RGB frames);
+  (Breakout: v5's frame skip 4 and sticky actions, and the same ALE frames the pipeline
+  asks for: 210×160 grayscale by default, RGB with ``env.grayscale=transform``; when
+  they differ, gymnasium's default RGB frames are measured too, as a second baseline);
 - pipeline: ``torchrl_mirror.envs.make_env`` (SyncVectorEnv with DISABLED autoreset in
   TorchRL's GymWrapper; Breakout with the seed's 64×64 grayscale frames, grayscale by the
   emulator as the recipe does, and by TorchRL's GrayScale on RGB frames with
@@ -19,10 +21,11 @@ torch thread:
 - pipeline, random policy: the same collector with no policy (TorchRL's random policy),
   which separates the env side's cost from the policy's.
 
-The ratio pipeline ÷ raw is reported against the targets (≥ 30% on CartPole-v1, ≥ 70% on
-Breakout). Each figure is the median over ``--repeats``, the three measured in turn within
-each repeat; the first batch of each collector is a warm-up and not timed. About 2 minutes
-(30 s with --quick). Writes collection_ceiling.{json,md} into --out (default
+The ratio pipeline ÷ raw (the raw env stepping the pipeline's own ALE frames, the stricter
+baseline) is reported against the targets (≥ 30% on CartPole-v1, ≥ 70% on Breakout).
+Each figure is the median over ``--repeats``, all measured in turn within each repeat; the
+first batch of each collector is a warm-up and not timed. About 2 minutes for CartPole and
+5 per Breakout case at 3 repeats on a quiet machine (30 s with --quick). Writes collection_ceiling.{json,md} into --out (default
 benchmarks/results). Reported, never asserted.
 """
 
@@ -44,6 +47,7 @@ from hydra import compose, initialize_config_dir
 from torchrl.collectors import Collector
 
 from torchrl_mirror.envs import make_env
+from torchrl_mirror.envs.atari import atari_make_kwargs
 from torchrl_mirror.models import make_actor
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,10 +65,13 @@ def recipe_config(name: str, overrides=()):
         return compose(config_name=name, overrides=list(overrides))
 
 
-def raw_steps_per_s(env_id: str, num_envs: int, steps: int, seed: int = 0) -> float:
-    """Random-action steps/s of a plain gymnasium SyncVectorEnv (autoreset as gymnasium's)."""
+def raw_steps_per_s(env_id: str, num_envs: int, steps: int, seed: int = 0,
+                    make_kwargs: dict | None = None) -> float:
+    """Random-action steps/s of a plain gymnasium SyncVectorEnv (autoreset as gymnasium's)
+    of ``gym.make(env_id, **make_kwargs)``."""
     gym.register_envs(ale_py)
-    vec = gym.vector.SyncVectorEnv([lambda: gym.make(env_id)] * num_envs)
+    vec = gym.vector.SyncVectorEnv([lambda: gym.make(env_id, **(make_kwargs or {}))]
+                                   * num_envs)
     vec.reset(seed=seed)
     vec.action_space.seed(seed)
     actions = [vec.action_space.sample() for _ in range(64)]
@@ -104,19 +111,30 @@ def pipeline_frames_per_s(cfg, batches: int, with_policy: bool, seed: int = 0) -
 def measure(env_id: str, name: str, overrides: tuple, target: float, raw_steps: int,
             batches: int, repeats: int) -> dict:
     cfg = recipe_config(name, overrides)
-    raw, pipe, rand = [], [], []
-    for r in range(repeats):  # interleaved, so drift in the machine's load hits all three
-        raw.append(raw_steps_per_s(env_id, cfg.env.num_envs, raw_steps, seed=r))
+    # the baseline steps the same ALE frames as the pipeline (grayscale when the emulator
+    # renders it); gymnasium's default RGB frames are measured beside it when they differ
+    same = (atari_make_kwargs(4, 0.25, cfg.env.grayscale) if env_id.startswith("ALE/")
+            else {})
+    differs = same.get("obs_type", "rgb") != "rgb"
+    raw, raw_default, pipe, rand = [], [], [], []
+    for r in range(repeats):  # interleaved, so drift in the machine's load hits all
+        raw.append(raw_steps_per_s(env_id, cfg.env.num_envs, raw_steps, seed=r,
+                                   make_kwargs=same))
+        raw_default.append(raw_steps_per_s(env_id, cfg.env.num_envs, raw_steps, seed=r)
+                           if differs else raw[-1])
         pipe.append(pipeline_frames_per_s(cfg, batches, True, seed=r))
         rand.append(pipeline_frames_per_s(cfg, batches, False, seed=r))
-    raw_m, pipe_m, rand_m = (statistics.median(x) for x in (raw, pipe, rand))
+    raw_m, raw_default_m, pipe_m, rand_m = (statistics.median(x)
+                                            for x in (raw, raw_default, pipe, rand))
     return {"env": env_id, "config": " ".join([f"recipes/trpo/{name}.yaml", *overrides]),
             "num_envs": cfg.env.num_envs, "frames_per_batch": cfg.collector.frames_per_batch,
-            "raw_steps_per_s": raw_m, "pipeline_frames_per_s": pipe_m,
+            "raw_steps_per_s": raw_m, "raw_default_obs_steps_per_s": raw_default_m,
+            "ratio_vs_default_obs": pipe_m / raw_default_m, "pipeline_frames_per_s": pipe_m,
             "pipeline_random_policy_frames_per_s": rand_m,
             "ratio": pipe_m / raw_m, "ratio_random_policy": rand_m / raw_m, "target": target,
             "met": pipe_m / raw_m >= target, "date": str(date.today()),
-            "samples": {"raw": raw, "pipeline": pipe, "pipeline_random_policy": rand}}
+            "samples": {"raw": raw, "raw_default_obs": raw_default, "pipeline": pipe,
+                        "pipeline_random_policy": rand}}
 
 
 def merge(previous: list[dict], rows: list[dict]) -> list[dict]:
@@ -137,18 +155,22 @@ def to_markdown(rows: list[dict]) -> str:
         f"{torch.__version__}, gymnasium {gym.__version__}. Ratios compare measurements "
         "taken in turn within one run.",
         "",
-        "| env (recipe config) | envs × frames/batch | raw gymnasium steps/s | pipeline "
-        "frames/s | pipeline ÷ raw | target | met | pipeline, random policy ÷ raw | date, "
-        "command |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| env (recipe config) | envs × frames/batch | raw gymnasium steps/s (the "
+        "pipeline's ALE frames) | pipeline frames/s | pipeline ÷ raw | target | met | "
+        "pipeline, random policy ÷ raw | pipeline ÷ raw with gymnasium's default frames "
+        "| date, command |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        vs_default = (f"{100 * r['ratio_vs_default_obs']:.1f}%"
+                      if "ratio_vs_default_obs" in r else "—")
         lines.append(
             f"| {r['env']} (`{r['config']}`) | {r['num_envs']} × {r['frames_per_batch']:,} "
             f"| {r['raw_steps_per_s']:,.0f} | {r['pipeline_frames_per_s']:,.0f} "
             f"| {100 * r['ratio']:.1f}% | ≥ {100 * r['target']:.0f}% "
             f"| {'yes' if r['met'] else '**no**'} | {100 * r['ratio_random_policy']:.1f}% "
-            f"| {r.get('date', '?')}, ×{r.get('repeats', '?')}, `{r.get('command', '?')}` |")
+            f"| {vs_default} | {r.get('date', '?')}, ×{r.get('repeats', '?')}, "
+            f"`{r.get('command', '?')}` |")
     return "\n".join(lines) + "\n"
 
 
