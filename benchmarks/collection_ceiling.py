@@ -25,8 +25,9 @@ The ratio pipeline ÷ raw (the raw env stepping the pipeline's own ALE frames, t
 baseline) is reported against the targets (≥ 30% on CartPole-v1, ≥ 70% on Breakout).
 Each figure is the median over ``--repeats``, all measured in turn within each repeat; the
 first batch of each collector is a warm-up and not timed. About 2 minutes for CartPole and
-5 per Breakout case at 3 repeats on a quiet machine (30 s with --quick). Writes collection_ceiling.{json,md} into --out (default
-benchmarks/results). Reported, never asserted.
+5 per Breakout case at 3 repeats on a quiet machine (30 s with --quick). Writes
+collection_ceiling.{json,md} into --out (default benchmarks/results). Reported, never
+asserted.
 """
 
 from __future__ import annotations
