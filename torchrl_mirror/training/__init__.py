@@ -11,6 +11,8 @@ from torchrl_mirror.training.checks import check_common, configured_actor, resol
 from torchrl_mirror.training.cli import ConfigError, check, run_recipe
 from torchrl_mirror.training.critic import fit_critic
 from torchrl_mirror.training.evaluation import (
+    EVAL_POLICIES,
+    episode_returns,
     evaluate_policy,
     exact_average_reward,
     make_evaluator,
@@ -30,6 +32,8 @@ __all__ = [
     "check_same_env",
     "parameter_checksum",
     "evaluate_policy",
+    "EVAL_POLICIES",
+    "episode_returns",
     "exact_average_reward",
     "make_evaluator",
     "EvalCurve",

@@ -8,7 +8,8 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-__all__ = ["EVAL_POLICIES", "evaluate_policy", "exact_average_reward", "make_evaluator"]
+__all__ = ["EVAL_POLICIES", "episode_returns", "evaluate_policy", "exact_average_reward",
+           "make_evaluator"]
 
 EVAL_POLICIES = {"mode": ExplorationType.DETERMINISTIC, "sample": ExplorationType.RANDOM}
 
@@ -18,7 +19,15 @@ def evaluate_policy(actor: TensorDictModule, env: EnvBase, max_steps: int,
                     policy: str = "mode") -> float:
     """Mean return of the first episode of each copy of the batched ``env`` under the
     actor's deterministic action (``policy="mode"``) or a sampled one (``"sample"``), at
-    most ``max_steps`` steps each.
+    most ``max_steps`` steps each: the mean of :func:`episode_returns`."""
+    return episode_returns(actor, env, max_steps, policy).mean().item()
+
+
+@torch.no_grad()
+def episode_returns(actor: TensorDictModule, env: EnvBase, max_steps: int,
+                    policy: str = "mode") -> torch.Tensor:
+    """The return of the first episode of each copy of the batched ``env`` (float64, one
+    per copy), under ``policy`` (``"mode"`` or ``"sample"``), at most ``max_steps`` steps.
 
     Steps one transition at a time and keeps nothing but the running returns, so memory
     stays flat however long the episodes (a pixel rollout of 10,000 steps would hold
@@ -39,7 +48,7 @@ def evaluate_policy(actor: TensorDictModule, env: EnvBase, max_steps: int,
             finished |= step["next", "done"].reshape(n)
             if finished.all():
                 break
-    return returns.mean().item()
+    return returns
 
 
 @torch.no_grad()

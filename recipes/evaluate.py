@@ -1,0 +1,89 @@
+"""Evaluate a saved policy: any recipe's checkpoint, on fresh seeded copies of its env.
+
+The periodic evaluation during training is a few episodes (4 on Breakout); this gives
+the same policy as many episodes as asked, with a standard error, on the frames it was
+trained on (the checkpoint's own config: env id, ``env.grayscale``, model).
+
+    python recipes/evaluate.py outputs/trpo/RUN/checkpoints/iteration_000488.pt
+    python recipes/evaluate.py RUN/checkpoints --episodes 32 --policy sample  # latest *.pt
+
+Prints one JSON object: checkpoint, frames, env, policy, episodes, seed, mean, stderr
+(σ/√n of the episode returns) and the returns themselves. On ``finite/...`` ids it
+prints the exact average reward ρ(π) instead (``mean``; no episodes). The episodes are
+the first of each of ``--episodes`` batched copies seeded with ``--seed`` (default 20000;
+the training evaluation uses the run's seed + 10000, so these are other episodes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import torch
+from omegaconf import OmegaConf
+
+from torchrl_mirror.envs import is_finite, make_env, parse_finite_id
+from torchrl_mirror.training import (
+    EVAL_POLICIES,
+    ConfigError,
+    configured_actor,
+    episode_returns,
+    exact_average_reward,
+    load_checkpoint,
+)
+
+
+def evaluate(path: str, episodes: int, policy: str | None, seed: int,
+             max_steps: int | None) -> dict:
+    state = load_checkpoint(path, setting="checkpoint")
+    if not isinstance(state.get("config"), dict) or "actor" not in state:
+        raise ConfigError(f"checkpoint: {path!r} holds no config and actor to evaluate")
+    cfg = OmegaConf.create(state["config"])
+    policy = policy or cfg.eval.policy
+    if policy not in EVAL_POLICIES:
+        raise ConfigError(f"--policy: one of {sorted(EVAL_POLICIES)}, got {policy!r}")
+    if episodes < 1:
+        raise ConfigError(f"--episodes: must be ≥ 1, got {episodes}")
+    grayscale = {"grayscale": cfg.env.grayscale} if "grayscale" in cfg.env else {}
+    env = make_env(cfg.env.id, 1 if is_finite(cfg.env.id) else episodes, seed=seed,
+                   **grayscale)
+    actor = configured_actor(cfg, env.observation_spec["observation"].shape[-1],
+                             env.action_spec_unbatched)
+    actor.load_state_dict(state["actor"])
+    out = {"checkpoint": str(path), "frames": state.get("frames"), "env": cfg.env.id}
+    if is_finite(cfg.env.id):
+        return {**out, "policy": "exact", "mean": exact_average_reward(
+            actor, parse_finite_id(cfg.env.id))}
+    torch.manual_seed(seed)  # the sampled actions too: the same call, the same episodes
+    returns = episode_returns(actor, env, max_steps or cfg.eval.max_steps, policy)
+    stderr = returns.std().item() / math.sqrt(episodes) if episodes > 1 else float("nan")
+    return {**out, "policy": policy, "episodes": episodes, "seed": seed,
+            "mean": returns.mean().item(), "stderr": stderr, "returns": returns.tolist()}
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoint", help="a checkpoint file, or a folder (its latest *.pt)")
+    parser.add_argument("--episodes", type=int, default=16)
+    parser.add_argument("--policy", default=None,
+                        help="mode or sample (default: the checkpoint's eval.policy)")
+    parser.add_argument("--seed", type=int, default=20_000)
+    parser.add_argument("--max-steps", type=int, default=None,
+                        help="per episode (default: the checkpoint's eval.max_steps)")
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    try:
+        result = evaluate(args.checkpoint, args.episodes, args.policy, args.seed,
+                          args.max_steps)
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+    print(json.dumps(result))
+    return result
+
+
+if __name__ == "__main__":
+    main()
