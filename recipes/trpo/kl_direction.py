@@ -66,7 +66,13 @@ def load(run_dir: Path) -> dict:
             "unfinished": f"from {latest.name}",
         }
     direction = "reverse" if "reverse" in summary["algorithm"] else "forward"
-    return {"dir": str(run_dir), "direction": direction, **summary}
+    config = run_dir / "config.yaml"
+    policy = "mode"  # the recipes' default evaluation: the deterministic policy
+    if config.exists():
+        from omegaconf import OmegaConf
+
+        policy = OmegaConf.load(config).get("eval", {}).get("policy", "mode")
+    return {"dir": str(run_dir), "direction": direction, "eval_policy": policy, **summary}
 
 
 def plot(runs: list[dict], path: Path, action_names: list[str] | None) -> None:
@@ -78,7 +84,11 @@ def plot(runs: list[dict], path: Path, action_names: list[str] | None) -> None:
         b = run["behaviour"]
         axes[1].plot([x["frames"] for x in b], [x["policy_entropy"] for x in b], color=color,
                      alpha=0.8, label=run["direction"])
-    axes[0].set(title="deterministic evaluation return", xlabel="frames")
+    policies = {run["eval_policy"] for run in runs}
+    which = {"mode": "deterministic", "sample": "sampled"}.get(policies.pop()) if len(
+        policies) == 1 else None
+    axes[0].set(title=f"evaluation return ({which} policy)" if which else "evaluation return",
+                xlabel="frames")
     axes[1].set(title="mean policy entropy (nats)", xlabel="frames")
     for ax, direction in zip(axes[2:], DIRECTIONS, strict=True):
         chosen = [r for r in runs if r["direction"] == direction]
