@@ -48,7 +48,7 @@ from hydra import compose, initialize_config_dir
 from torchrl.collectors import Collector
 
 from torchrl_mirror.envs import make_env
-from torchrl_mirror.envs.atari import atari_make_kwargs
+from torchrl_mirror.envs.atari import V5_FRAME_SKIP, V5_STICKY_ACTIONS, atari_make_kwargs
 from torchrl_mirror.models import make_actor
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -114,8 +114,8 @@ def measure(env_id: str, name: str, overrides: tuple, target: float, raw_steps: 
     cfg = recipe_config(name, overrides)
     # the baseline steps the same ALE frames as the pipeline (grayscale when the emulator
     # renders it); gymnasium's default RGB frames are measured beside it when they differ
-    same = (atari_make_kwargs(4, 0.25, cfg.env.grayscale) if env_id.startswith("ALE/")
-            else {})
+    same = (atari_make_kwargs(V5_FRAME_SKIP, V5_STICKY_ACTIONS, cfg.env.grayscale)
+            if env_id.startswith("ALE/") else {})
     differs = same.get("obs_type", "rgb") != "rgb"
     raw, raw_default, pipe, rand = [], [], [], []
     for r in range(repeats):  # interleaved, so drift in the machine's load hits all

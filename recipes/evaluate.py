@@ -29,6 +29,7 @@ from torchrl_mirror.training import (
     EVAL_POLICIES,
     ConfigError,
     configured_actor,
+    env_options,
     episode_returns,
     exact_average_reward,
     load_checkpoint,
@@ -46,9 +47,8 @@ def evaluate(path: str, episodes: int, policy: str | None, seed: int,
         raise ConfigError(f"--policy: one of {sorted(EVAL_POLICIES)}, got {policy!r}")
     if episodes < 1:
         raise ConfigError(f"--episodes: must be ≥ 1, got {episodes}")
-    grayscale = {"grayscale": cfg.env.grayscale} if "grayscale" in cfg.env else {}
     env = make_env(cfg.env.id, 1 if is_finite(cfg.env.id) else episodes, seed=seed,
-                   **grayscale)
+                   **env_options(cfg))
     actor = configured_actor(cfg, env.observation_spec["observation"].shape[-1],
                              env.action_spec_unbatched)
     actor.load_state_dict(state["actor"])

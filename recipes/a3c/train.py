@@ -61,6 +61,7 @@ from torchrl_mirror.training import (
     check_common,
     check_same_env,
     configured_actor,
+    env_options,
     load_checkpoint,
     make_evaluator,
     parameter_checksum,
@@ -107,7 +108,7 @@ def check_config(cfg: DictConfig) -> None:
 
 def build_models(cfg: DictConfig):
     """The actor and critic (CPU), from the env's specs."""
-    probe = make_env(cfg.env.id, 1, grayscale=cfg.env.grayscale)
+    probe = make_env(cfg.env.id, 1, **env_options(cfg))
     obs_dim = probe.observation_spec["observation"].shape[-1]
     actor = configured_actor(cfg, obs_dim, probe.action_spec_unbatched)
     critic = make_critic(obs_dim, cfg.model.critic_hidden, cfg.model.activation)
@@ -188,7 +189,7 @@ def worker(rank, control, cfg_dict, actor, critic, actor_optim, critic_optim,
     torch.set_num_threads(1)
     seed = cfg.seed * 1000 + rank + 1 + counters.total_frames()  # a resume does not replay
     torch.manual_seed(seed)
-    env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed, grayscale=cfg.env.grayscale)
+    env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed, **env_options(cfg))
     learner = Learner(cfg, actor, critic, actor_optim, critic_optim)
     collector = Collector(env, actor, frames_per_batch=cfg.collector.t_max * cfg.env.num_envs,
                           total_frames=-1, auto_register_policy_transforms=False,
@@ -240,7 +241,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     actor, critic = build_models(cfg)
     evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
                               seed=cfg.seed + 10_000,  # exact ρ(π) on finite/... ids
-                              policy=cfg.eval.policy, grayscale=cfg.env.grayscale)
+                              policy=cfg.eval.policy, **env_options(cfg))
 
     # shared parameters and shared optimizer statistics
     actor.share_memory()
@@ -342,7 +343,7 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
     if not ray.is_initialized():
         ray.init(log_to_driver=False, include_dashboard=False)
     collector = Collector(
-        partial(make_env, cfg.env.id, cfg.env.num_envs, grayscale=cfg.env.grayscale),
+        partial(make_env, cfg.env.id, cfg.env.num_envs, **env_options(cfg)),
         actor, backend="ray",
         num_collectors=cfg.workers, sync=False,
         frames_per_batch=cfg.collector.t_max * cfg.env.num_envs,

@@ -1,8 +1,8 @@
 # The seed's setup (§4.2.3): ALE/Breakout-v5 grayscale frames (rendered so by ALE) →
-# ToTensorImage → Resize(64, 64) → flattened 4096-vector (env.grayscale=transform: RGB →
-# ToTensorImage → TorchRL's GrayScale → Resize → flatten); policy: one 64-unit layer and a
-# softmax over the actions (262,468 parameters on Breakout). Space Invaders:
-# env.id=ALE/SpaceInvaders-v5.
+# LinearResize (ToTensorImage → Resize(64, 64) → flatten, as two matmuls) → a 4096-vector
+# (env.grayscale=transform: RGB → ToTensorImage → TorchRL's GrayScale → Resize → flatten);
+# policy: one 64-unit layer and a softmax over the actions (262,468 parameters on
+# Breakout). Space Invaders: env.id=ALE/SpaceInvaders-v5.
 defaults:
   - config
   - _self_

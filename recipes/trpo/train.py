@@ -40,6 +40,7 @@ from torchrl_mirror.training import (
     check_common,
     check_same_env,
     configured_actor,
+    env_options,
     fit_critic,
     load_checkpoint,
     make_evaluator,
@@ -92,7 +93,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
 
     # 1. environments: training copies, and separate evaluation copies seeded seed + 10000
     env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device,
-                   grayscale=cfg.env.grayscale)
+                   **env_options(cfg))
     obs_dim = env.observation_spec["observation"].shape[-1]
 
     # 2. policy and value networks
@@ -147,7 +148,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         vine = VineSampler(cfg.env.id, actor, n_states=cfg.vine.n_states,
                            rollout_length=cfg.vine.rollout_length, stride=cfg.vine.stride,
                            gamma=cfg.loss.gamma, seed=cfg.seed,
-                           grayscale=cfg.env.grayscale)
+                           **env_options(cfg))
 
         def vine_batches():
             while frames < cfg.collector.total_frames:
@@ -164,7 +165,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             ray.init(log_to_driver=False, include_dashboard=False)
         collector = Collector(
             partial(make_env, cfg.env.id, cfg.env.num_envs, cfg.seed,
-                    grayscale=cfg.env.grayscale), actor,
+                    **env_options(cfg)), actor,
             backend="ray", num_collectors=cfg.collector.num_collectors, sync=True,
             frames_per_batch=cfg.collector.frames_per_batch,
             total_frames=cfg.collector.total_frames - frames,
@@ -183,7 +184,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         env_id=cfg.env.id, total_frames=cfg.collector.total_frames,
         evaluate=make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
                                 seed=cfg.seed + 10_000, device=device,
-                                policy=cfg.eval.policy, grayscale=cfg.env.grayscale),
+                                policy=cfg.eval.policy, **env_options(cfg)),
         eval_interval=cfg.eval.interval_frames, logger_backend=cfg.logger.backend,
         frames=frames, curve=curve,
     )

@@ -54,7 +54,7 @@ def test_emulator_mode_asks_ale_for_grayscale_frames_and_keeps_v5_settings():
     raw, _ = gym.make("ALE/Breakout-v5", **kwargs).reset(seed=0)
     assert raw.shape == (210, 160) and raw.dtype == np.uint8
     assert "obs_type" not in atari_make_kwargs(4, 0.25, "transform")
-    assert len(atari_transforms(64, "emulator")) == 3  # no GrayScale transform
+    assert [type(t).__name__ for t in atari_transforms(64, "emulator")] == ["LinearResize"]
 
 
 @pytest.mark.parametrize("bad", ["color", "rgb", ""])

@@ -3,8 +3,10 @@ r"""The seed's Atari observation (§4.2.3): a 64×64 grayscale frame, flattened 
 
 - ``"emulator"`` (the recipes' default): ALE renders grayscale itself
   (``obs_type="grayscale"``: each pixel is the luminance of its NTSC palette colour, so
-  no RGB frame is ever built). TorchRL's ``ToTensorImage`` (scale to [0, 1]) →
-  ``Resize(64, 64)`` → ``FlattenObservation`` finish it.
+  no RGB frame is ever built), and :class:`~torchrl_mirror.envs.linear_resize.LinearResize`
+  finishes it: TorchRL's ``ToTensorImage`` (scale to [0, 1]) → ``Resize(64, 64)`` →
+  ``FlattenObservation`` as two matrix products, equal to that chain to float32 rounding
+  and about 2.5× faster (``benchmarks/frame_resize_cost.py``).
 - ``"transform"``: ALE's RGB frames through TorchRL's ``ToTensorImage`` → ``GrayScale``
   → ``Resize(64, 64)`` → ``FlattenObservation``, the seed's description word for word.
 
@@ -12,8 +14,8 @@ The two agree to within half a grey level: ALE uses the luminance weights of ITU
 (0.299, 0.587, 0.114), the same as torchvision's ``rgb_to_grayscale`` (0.2989, 0.587,
 0.114), but rounds to uint8 before the resize. ``tests/recipes/test_atari_frames.py``
 checks the agreement along a Breakout rollout. ``"emulator"`` is the cheaper one: on
-Breakout it skips building, converting and scaling three colour channels
-(``benchmarks/collection_ceiling.py`` measures both).
+Breakout it skips building, converting and scaling three colour channels, and resizes by
+matmul (``benchmarks/collection_ceiling.py`` measures both).
 
 Example:
     >>> import gymnasium as gym, ale_py
@@ -27,9 +29,14 @@ from __future__ import annotations
 
 from torchrl.envs import FlattenObservation, GrayScale, Resize, ToTensorImage, Transform
 
-__all__ = ["GRAYSCALE_MODES", "atari_make_kwargs", "atari_transforms", "check_grayscale"]
+from torchrl_mirror.envs.linear_resize import LinearResize
+
+__all__ = ["GRAYSCALE_MODES", "V5_FRAME_SKIP", "V5_STICKY_ACTIONS", "atari_make_kwargs",
+           "atari_transforms", "check_grayscale"]
 
 GRAYSCALE_MODES = ("emulator", "transform")
+V5_FRAME_SKIP = 4  # ALE v5: each agent step repeats the action for 4 emulator frames
+V5_STICKY_ACTIONS = 0.25  # ... and repeats the previous action with probability 0.25
 
 
 def check_grayscale(grayscale: str) -> None:
@@ -53,10 +60,11 @@ def atari_make_kwargs(frame_skip: int, repeat_action_probability: float,
 def atari_transforms(image_size: int, grayscale: str) -> list[Transform]:
     """TorchRL transforms from ALE's frames to the flattened ``image_size``² vector.
 
-    ``"emulator"`` frames are [..., H, W] uint8 with no channel dim: ``ToTensorImage``
-    with ``shape_tolerant=True`` only scales them (its last dim is not 3, so nothing is
-    permuted), ``Resize`` treats the leading dims as channels, and the flatten takes the
-    last two dims. ``"transform"`` frames are [..., H, W, 3].
+    ``"emulator"`` frames are [..., H, W] uint8 with no channel dim: one
+    ``LinearResize`` scales, resizes and flattens them (the frames of ``ToTensorImage(
+    shape_tolerant=True) → Resize → FlattenObservation(-2, -1)`` to float32 rounding,
+    ``tests/envs/test_linear_resize.py``). ``"transform"`` frames are [..., H, W, 3] and
+    go through TorchRL's transforms as the seed describes them.
 
     Example:
         >>> import torch
@@ -71,9 +79,7 @@ def atari_transforms(image_size: int, grayscale: str) -> list[Transform]:
     check_grayscale(grayscale)
     keys = {"in_keys": ["observation"]}
     if grayscale == "emulator":
-        return [ToTensorImage(shape_tolerant=True, **keys),
-                Resize(image_size, image_size, **keys),
-                FlattenObservation(-2, -1, **keys)]
+        return [LinearResize(image_size, **keys)]
     return [ToTensorImage(**keys),
             GrayScale(**keys),
             Resize(image_size, image_size, **keys),

@@ -35,7 +35,13 @@ from torchrl.envs import (
     TransformedEnv,
 )
 
-from torchrl_mirror.envs.atari import atari_make_kwargs, atari_transforms, check_grayscale
+from torchrl_mirror.envs.atari import (
+    V5_FRAME_SKIP,
+    V5_STICKY_ACTIONS,
+    atari_make_kwargs,
+    atari_transforms,
+    check_grayscale,
+)
 from torchrl_mirror.envs.finite_ids import is_finite, parse_finite_id
 from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
 
@@ -80,8 +86,8 @@ def make_env(
     num_envs: int = 1,
     seed: int | None = None,
     device: torch.device | str = "cpu",
-    frame_skip: int = 4,
-    repeat_action_probability: float = 0.25,
+    frame_skip: int = V5_FRAME_SKIP,
+    repeat_action_probability: float = V5_STICKY_ACTIONS,
     image_size: int = 64,
     grayscale: str = "emulator",
 ) -> EnvBase:

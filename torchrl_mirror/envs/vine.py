@@ -42,7 +42,13 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import Compose
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from torchrl_mirror.envs.atari import atari_make_kwargs, atari_transforms, check_grayscale
+from torchrl_mirror.envs.atari import (
+    V5_FRAME_SKIP,
+    V5_STICKY_ACTIONS,
+    atari_make_kwargs,
+    atari_transforms,
+    check_grayscale,
+)
 from torchrl_mirror.envs.gym import check_env_id, is_atari
 
 __all__ = ["VineSampler"]
@@ -111,8 +117,9 @@ class VineSampler:
         self.n_states, self.rollout_length, self.stride = n_states, rollout_length, stride
         self.gamma, self.seed = float(gamma), int(seed)
         self.atari = is_atari(env_id)
-        if self.atari:  # make_env's settings: frame skip 4, sticky actions 0.25
-            make_kwargs = {**atari_make_kwargs(4, 0.25, grayscale), **make_kwargs}
+        if self.atari:  # make_env's defaults: v5's frame skip and sticky actions
+            make_kwargs = {**atari_make_kwargs(V5_FRAME_SKIP, V5_STICKY_ACTIONS, grayscale),
+                           **make_kwargs}
             self._pipeline = Compose(*atari_transforms(image_size, grayscale))
         self._make_kwargs = make_kwargs
         self._trunk = gym.make(env_id, **make_kwargs)

@@ -7,7 +7,12 @@ from torchrl_mirror.training.checkpoint import (
     parameter_checksum,
     save_checkpoint,
 )
-from torchrl_mirror.training.checks import check_common, configured_actor, resolve_device
+from torchrl_mirror.training.checks import (
+    check_common,
+    configured_actor,
+    env_options,
+    resolve_device,
+)
 from torchrl_mirror.training.cli import ConfigError, check, run_recipe
 from torchrl_mirror.training.critic import fit_critic
 from torchrl_mirror.training.evaluation import (
@@ -41,6 +46,7 @@ __all__ = [
     "Tracker",
     "LOGGER_BACKENDS",
     "check_common",
+    "env_options",
     "resolve_device",
     "configured_actor",
     "fit_critic",

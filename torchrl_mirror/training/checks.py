@@ -10,12 +10,12 @@ import torch
 from omegaconf import DictConfig
 
 from torchrl_mirror.envs import check_env_id
-from torchrl_mirror.envs.atari import GRAYSCALE_MODES
+from torchrl_mirror.envs.atari import check_grayscale
 from torchrl_mirror.training.cli import ConfigError, check
 from torchrl_mirror.training.evaluation import EVAL_POLICIES
 from torchrl_mirror.training.tracker import LOGGER_BACKENDS
 
-__all__ = ["check_common", "resolve_device", "configured_actor"]
+__all__ = ["check_common", "env_options", "resolve_device", "configured_actor"]
 
 
 def resolve_device(name: str) -> torch.device:
@@ -39,8 +39,10 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
     check(isinstance(cfg.env.num_envs, int) and cfg.env.num_envs >= 1, "env.num_envs",
           f"must be an integer ≥ 1, got {cfg.env.num_envs}")
     if "grayscale" in cfg.env:  # the recipes that take ALE ids
-        check(cfg.env.grayscale in GRAYSCALE_MODES, "env.grayscale",
-              f"one of {list(GRAYSCALE_MODES)}, got {cfg.env.grayscale!r}")
+        try:
+            check_grayscale(cfg.env.grayscale)
+        except ValueError as err:
+            raise ConfigError(str(err)) from None
     if batch_key is not None:
         fpb = cfg.collector.frames_per_batch
         check(isinstance(fpb, int) and fpb >= cfg.env.num_envs and fpb % cfg.env.num_envs == 0,
@@ -65,6 +67,20 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
     if cfg.checkpoint.resume is not None:
         check(Path(cfg.checkpoint.resume).exists(), "checkpoint.resume",
               f"no such file or folder {cfg.checkpoint.resume!r}")
+
+
+def env_options(cfg: DictConfig) -> dict:
+    """The ``make_env`` keywords a recipe's config sets besides the id, the copies and the
+    seed (``grayscale=`` from ``env.grayscale`` where the recipe has it), so the training
+    env, the evaluation env, the vine and every worker build the same observations.
+
+    Example:
+        >>> from omegaconf import OmegaConf
+        >>> env_options(OmegaConf.create({"env": {"id": "ALE/Breakout-v5",
+        ...                                       "grayscale": "emulator"}}))
+        {'grayscale': 'emulator'}
+    """
+    return {"grayscale": cfg.env.grayscale} if "grayscale" in cfg.env else {}
 
 
 def configured_actor(cfg: DictConfig, obs_dim: int, action_spec):
