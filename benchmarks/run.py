@@ -18,7 +18,8 @@ Writes into ``--out`` (default benchmarks/results/suite, or benchmarks/results/q
 (one line per evaluation), ``suite.md`` (tables with ratios), ``curves_<env>.png`` and
 ``meta.json``; then rewrites the generated section of docs/benchmarks.md (not with
 --quick unless --docs is given). ``--ceiling`` adds benchmarks/collection_ceiling.py,
-``--costs`` re-runs the cost scripts (exact_step_cost.py, trust_region_cost.py).
+``--costs`` re-runs the cost scripts (exact_step_cost.py, trust_region_cost.py,
+frame_resize_cost.py).
 """
 
 from __future__ import annotations
@@ -279,7 +280,7 @@ def side_scripts(args) -> list[str]:
     """Run the collection ceiling / cost scripts if asked; the saved results to include."""
     results = HERE / "results"
     if args.costs:
-        for script in ("exact_step_cost.py", "trust_region_cost.py"):
+        for script in ("exact_step_cost.py", "trust_region_cost.py", "frame_resize_cost.py"):
             print(f"cost script {script}", flush=True)
             subprocess.run([sys.executable, str(HERE / script)], cwd=ROOT, env=_env(),
                            check=True)
@@ -291,7 +292,8 @@ def side_scripts(args) -> list[str]:
             argv.append("--quick")
         subprocess.run(argv, cwd=ROOT, env=_env(), check=True)
         ceiling = args.out / "collection_ceiling.md"
-    extras = [ceiling, results / "trust_region_cost.md", results / "exact_step_cost.md"]
+    extras = [ceiling, results / "frame_resize_cost.md", results / "trust_region_cost.md",
+              results / "exact_step_cost.md"]
     # relative to the repository where possible, so meta.json names no path of this machine
     return [str(p.resolve().relative_to(ROOT)) if p.resolve().is_relative_to(ROOT) else str(p)
             for p in extras if p.exists()]

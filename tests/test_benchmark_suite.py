@@ -28,6 +28,7 @@ def _load(name: str, path: str):
 suite = _load("benchmark_suite_run", "run.py")
 report = _load("benchmark_suite_report", "report.py")
 collection_ceiling = _load("benchmark_collection_ceiling", "collection_ceiling.py")
+frame_resize_cost = _load("benchmark_frame_resize_cost", "frame_resize_cost.py")
 ProtocolClock = _load("benchmark_peers_common", "peers/common.py").ProtocolClock
 
 
@@ -166,6 +167,19 @@ def test_collection_ceiling_reports_ratios(tmp_path):
     md = (tmp_path / "collection_ceiling.md").read_text()
     assert "| CartPole-v1 (`recipes/trpo/config.yaml`)" in md
     assert "| CartPole-v1 (`recipes/trpo/config_fast.yaml`) | 128 × 4,096 |" in md
+
+
+def test_frame_resize_cost_times_both_chains_and_checks_they_agree(tmp_path):
+    result = frame_resize_cost.main(["--frames", "2", "--repeats", "2", "--rounds", "1",
+                                     "--out", str(tmp_path)])
+    names = ["TorchRL ToTensorImage → Resize → FlattenObservation", "LinearResize"]
+    assert list(result["ms"]) == names and all(result["ms"][n] > 0 for n in names)
+    assert result["speedup"] == pytest.approx(result["ms"][names[0]] / result["ms"][names[1]])
+    assert result["max_gap_grey_levels"] < 1e-3  # the same frames
+    assert result["command"].endswith("frame_resize_cost.py --frames 2 --repeats 2 --rounds 1")
+    assert json.loads((tmp_path / "frame_resize_cost.json").read_text()) == result
+    assert f"| LinearResize | {result['ms']['LinearResize']:.3f} |" in (
+        tmp_path / "frame_resize_cost.md").read_text()
 
 
 def test_collection_ceiling_keeps_the_rows_it_did_not_measure(tmp_path):
