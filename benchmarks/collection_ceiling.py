@@ -23,9 +23,13 @@ torch thread:
 
 The ratio pipeline ÷ raw (the raw env stepping the pipeline's own ALE frames, the stricter
 baseline) is reported against the targets (≥ 30% on CartPole-v1, ≥ 70% on Breakout).
-Each figure is the median over ``--repeats``, all measured in turn within each repeat; the
-first batch of each collector is a warm-up and not timed. About 2 minutes for CartPole and
-5 per Breakout case at 3 repeats on a quiet machine (30 s with --quick). Writes
+Each repeat builds all four anew and takes ``--batches`` rounds; a round times one chunk of
+each in turn (a pipeline batch, and as many raw steps), and each ratio pairs the chunks of
+one round, seconds apart, so that drift in a shared machine's load between rounds cancels.
+The ratio reported is the median of the paired ratios over all rounds (the ratio of the
+median rates is kept beside it); each rate is the median over the rounds. The first batch
+of each collector is a warm-up and not timed. About 2 minutes for CartPole and 5 per
+Breakout case at 3 repeats on a quiet machine (30 s with --quick). Writes
 collection_ceiling.{json,md} into --out (default benchmarks/results). Reported, never
 asserted.
 """
@@ -66,76 +70,111 @@ def recipe_config(name: str, overrides=()):
         return compose(config_name=name, overrides=list(overrides))
 
 
-def raw_steps_per_s(env_id: str, num_envs: int, steps: int, seed: int = 0,
-                    make_kwargs: dict | None = None) -> float:
-    """Random-action steps/s of a plain gymnasium SyncVectorEnv (autoreset as gymnasium's)
-    of ``gym.make(env_id, **make_kwargs)``."""
-    gym.register_envs(ale_py)
-    vec = gym.vector.SyncVectorEnv([lambda: gym.make(env_id, **(make_kwargs or {}))]
-                                   * num_envs)
-    vec.reset(seed=seed)
-    vec.action_space.seed(seed)
-    actions = [vec.action_space.sample() for _ in range(64)]
-    for i in range(8):  # warm-up
-        vec.step(actions[i % 64])
-    n = max(1, steps // num_envs)
-    start = time.perf_counter()
-    for i in range(n):
-        vec.step(actions[i % 64])
-    elapsed = time.perf_counter() - start
-    vec.close()
-    return n * num_envs / elapsed
+class RawStream:
+    """A plain gymnasium SyncVectorEnv (autoreset as gymnasium's) of ``num_envs`` copies of
+    ``gym.make(env_id, **make_kwargs)``, stepped in chunks with random actions."""
+
+    def __init__(self, env_id: str, num_envs: int, seed: int, make_kwargs: dict):
+        gym.register_envs(ale_py)
+        self.num_envs = num_envs
+        self.vec = gym.vector.SyncVectorEnv([lambda: gym.make(env_id, **make_kwargs)]
+                                            * num_envs)
+        self.vec.reset(seed=seed)
+        self.vec.action_space.seed(seed)
+        self.actions = [self.vec.action_space.sample() for _ in range(64)]
+        self.i = 0
+        self.chunk(8 * num_envs)  # warm-up
+
+    def chunk(self, steps: int) -> float:
+        """Steps/s over the next ``steps`` (whole vector steps, at least one)."""
+        n = max(1, steps // self.num_envs)
+        start = time.perf_counter()
+        for _ in range(n):
+            self.vec.step(self.actions[self.i % 64])
+            self.i += 1
+        return n * self.num_envs / (time.perf_counter() - start)
+
+    def close(self) -> None:
+        self.vec.close()
 
 
-def pipeline_frames_per_s(cfg, batches: int, with_policy: bool, seed: int = 0) -> float:
-    """Frames/s of make_env + Collector as the TRPO recipe builds them (warm-up excluded)."""
-    env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed, grayscale=cfg.env.grayscale)
-    actor = None
-    if with_policy:
-        obs_dim = env.observation_spec["observation"].shape[-1]
-        actor = make_actor(obs_dim, env.action_spec_unbatched, cfg.model.hidden,
-                           cfg.model.activation, policy=cfg.model.policy)
-    fpb = cfg.collector.frames_per_batch
-    collector = Collector(env, actor, frames_per_batch=fpb, total_frames=fpb * (batches + 1),
-                          device="cpu", auto_register_policy_transforms=False,
-                          track_traj_ids=False)
-    it = iter(collector)
-    next(it)  # warm-up batch
-    frames, start = 0, time.perf_counter()
-    for batch in it:
-        frames += batch.numel()
-    elapsed = time.perf_counter() - start
-    collector.shutdown()
-    return frames / elapsed
+class PipelineStream:
+    """``make_env`` + ``Collector`` as the TRPO recipe builds them (the recipe's actor, or
+    TorchRL's random policy with ``with_policy=False``), one batch per chunk; the first
+    batch is a warm-up."""
+
+    def __init__(self, cfg, with_policy: bool, seed: int, batches: int):
+        env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed, grayscale=cfg.env.grayscale)
+        actor = None
+        if with_policy:
+            obs_dim = env.observation_spec["observation"].shape[-1]
+            actor = make_actor(obs_dim, env.action_spec_unbatched, cfg.model.hidden,
+                               cfg.model.activation, policy=cfg.model.policy)
+        fpb = cfg.collector.frames_per_batch
+        self.collector = Collector(env, actor, frames_per_batch=fpb,
+                                   total_frames=fpb * (batches + 1), device="cpu",
+                                   auto_register_policy_transforms=False,
+                                   track_traj_ids=False)
+        self.it = iter(self.collector)
+        next(self.it)  # warm-up batch
+
+    def chunk(self) -> float:
+        """Frames/s of the next batch."""
+        start = time.perf_counter()
+        frames = next(self.it).numel()
+        return frames / (time.perf_counter() - start)
+
+    def close(self) -> None:
+        self.collector.shutdown()
 
 
-def measure(env_id: str, name: str, overrides: tuple, target: float, raw_steps: int,
+def measure(env_id: str, name: str, overrides: tuple, target: float, raw_steps: int | None,
             batches: int, repeats: int) -> dict:
+    """Each repeat builds every stream anew (seeded by the repeat) and takes ``batches``
+    rounds; a round times one chunk of each stream in turn: raw, pipeline, pipeline with
+    a random policy, raw with gymnasium's default frames. A ratio pairs the two chunks of
+    one round, a few seconds apart, so a change in the machine's load between rounds
+    cancels; the reported ratio is the median of the paired ones."""
     cfg = recipe_config(name, overrides)
     # the baseline steps the same ALE frames as the pipeline (grayscale when the emulator
     # renders it); gymnasium's default RGB frames are measured beside it when they differ
     same = (atari_make_kwargs(V5_FRAME_SKIP, V5_STICKY_ACTIONS, cfg.env.grayscale)
             if env_id.startswith("ALE/") else {})
     differs = same.get("obs_type", "rgb") != "rgb"
-    raw, raw_default, pipe, rand = [], [], [], []
-    for r in range(repeats):  # interleaved, so drift in the machine's load hits all
-        raw.append(raw_steps_per_s(env_id, cfg.env.num_envs, raw_steps, seed=r,
-                                   make_kwargs=same))
-        raw_default.append(raw_steps_per_s(env_id, cfg.env.num_envs, raw_steps, seed=r)
-                           if differs else raw[-1])
-        pipe.append(pipeline_frames_per_s(cfg, batches, True, seed=r))
-        rand.append(pipeline_frames_per_s(cfg, batches, False, seed=r))
-    raw_m, raw_default_m, pipe_m, rand_m = (statistics.median(x)
-                                            for x in (raw, raw_default, pipe, rand))
+    chunk = raw_steps or cfg.collector.frames_per_batch  # a raw chunk: one batch's frames
+    rates = {k: [] for k in ("raw", "raw_default_obs", "pipeline", "pipeline_random_policy")}
+    for r in range(repeats):
+        raw = RawStream(env_id, cfg.env.num_envs, r, same)
+        raw_default = RawStream(env_id, cfg.env.num_envs, r, {}) if differs else None
+        pipe = PipelineStream(cfg, True, r, batches)
+        rand = PipelineStream(cfg, False, r, batches)
+        for _ in range(batches):
+            rates["raw"].append(raw.chunk(chunk))
+            rates["pipeline"].append(pipe.chunk())
+            rates["pipeline_random_policy"].append(rand.chunk())
+            rates["raw_default_obs"].append(raw_default.chunk(chunk) if differs
+                                            else rates["raw"][-1])
+        for stream in (raw, raw_default, pipe, rand):
+            if stream is not None:
+                stream.close()
+    med = {k: statistics.median(v) for k, v in rates.items()}
+
+    def paired(num: str, den: str) -> float:
+        return statistics.median(a / b for a, b in zip(rates[num], rates[den], strict=True))
+
+    ratio = paired("pipeline", "raw")
     return {"env": env_id, "config": " ".join([f"recipes/trpo/{name}.yaml", *overrides]),
             "num_envs": cfg.env.num_envs, "frames_per_batch": cfg.collector.frames_per_batch,
-            "raw_steps_per_s": raw_m, "raw_default_obs_steps_per_s": raw_default_m,
-            "ratio_vs_default_obs": pipe_m / raw_default_m, "pipeline_frames_per_s": pipe_m,
-            "pipeline_random_policy_frames_per_s": rand_m,
-            "ratio": pipe_m / raw_m, "ratio_random_policy": rand_m / raw_m, "target": target,
-            "met": pipe_m / raw_m >= target, "date": str(date.today()),
-            "samples": {"raw": raw, "raw_default_obs": raw_default, "pipeline": pipe,
-                        "pipeline_random_policy": rand}}
+            "raw_steps_per_s": med["raw"], "raw_default_obs_steps_per_s": med["raw_default_obs"],
+            "ratio_vs_default_obs": paired("pipeline", "raw_default_obs"),
+            "pipeline_frames_per_s": med["pipeline"],
+            "pipeline_random_policy_frames_per_s": med["pipeline_random_policy"],
+            "ratio": ratio, "ratio_of_medians": med["pipeline"] / med["raw"],
+            "ratio_random_policy": paired("pipeline_random_policy", "raw"),
+            "paired_ratios": [a / b for a, b in zip(rates["pipeline"], rates["raw"],
+                                                    strict=True)],
+            "target": target, "met": ratio >= target, "date": str(date.today()),
+            "rounds": len(rates["raw"]), "samples": rates}
 
 
 def merge(previous: list[dict], rows: list[dict]) -> list[dict]:
@@ -149,18 +188,27 @@ def merge(previous: list[dict], rows: list[dict]) -> list[dict]:
     return sorted(kept + rows, key=lambda r: order.get(r["config"], len(order)))
 
 
+def spread(values: list[float]) -> str:
+    """The 10th–90th percentile range of the paired ratios, in percent."""
+    if len(values) < 2:
+        return f"{100 * values[0]:.0f}%" if values else "—"
+    q = statistics.quantiles(values, n=10, method="inclusive")
+    return f"{100 * q[0]:.0f}–{100 * q[-1]:.0f}%"
+
+
 def to_markdown(rows: list[dict]) -> str:
     lines = [
-        "Collection ceiling, one torch thread, each figure the median of the row's repeats "
-        f"(its date, repeats and command beside it). {platform.machine()}, torch "
-        f"{torch.__version__}, gymnasium {gym.__version__}. Ratios compare measurements "
-        "taken in turn within one run.",
+        "Collection ceiling, one torch thread. Rates are medians over the row's rounds; a "
+        "ratio is the median over rounds of pipeline ÷ raw timed seconds apart in one round "
+        "(the 10th–90th percentile of those paired ratios beside it); each row's date, "
+        f"rounds and command beside it. {platform.machine()}, torch {torch.__version__}, "
+        f"gymnasium {gym.__version__}.",
         "",
         "| env (recipe config) | envs × frames/batch | raw gymnasium steps/s (the "
-        "pipeline's ALE frames) | pipeline frames/s | pipeline ÷ raw | target | met | "
-        "pipeline, random policy ÷ raw | pipeline ÷ raw with gymnasium's default frames "
-        "| date, command |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "pipeline's ALE frames) | pipeline frames/s | pipeline ÷ raw | paired ratios, "
+        "10th–90th pct | target | met | pipeline, random policy ÷ raw | pipeline ÷ raw "
+        "with gymnasium's default frames | date, command |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         vs_default = (f"{100 * r['ratio_vs_default_obs']:.1f}%"
@@ -168,10 +216,11 @@ def to_markdown(rows: list[dict]) -> str:
         lines.append(
             f"| {r['env']} (`{r['config']}`) | {r['num_envs']} × {r['frames_per_batch']:,} "
             f"| {r['raw_steps_per_s']:,.0f} | {r['pipeline_frames_per_s']:,.0f} "
-            f"| {100 * r['ratio']:.1f}% | ≥ {100 * r['target']:.0f}% "
+            f"| {100 * r['ratio']:.1f}% | {spread(r.get('paired_ratios', []))} "
+            f"| ≥ {100 * r['target']:.0f}% "
             f"| {'yes' if r['met'] else '**no**'} | {100 * r['ratio_random_policy']:.1f}% "
-            f"| {vs_default} | {r.get('date', '?')}, ×{r.get('repeats', '?')}, "
-            f"`{r.get('command', '?')}` |")
+            f"| {vs_default} | {r.get('date', '?')}, {r.get('rounds', '?')} rounds "
+            f"(×{r.get('repeats', '?')}), `{r.get('command', '?')}` |")
     return "\n".join(lines) + "\n"
 
 
@@ -179,9 +228,9 @@ def main(argv=None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--envs", default=",".join(ENV_IDS), help=f"from {ENV_IDS}")
     parser.add_argument("--raw-steps", type=int, default=None,
-                        help="raw steps per measurement (CartPole 100k, Breakout 8k)")
+                        help="raw steps per chunk (default: one batch's frames)")
     parser.add_argument("--batches", type=int, default=None,
-                        help="timed collector batches (CartPole 20, Breakout 3)")
+                        help="rounds per repeat (CartPole 20, Breakout 4)")
     parser.add_argument("--repeats", type=int, default=None, help="3; 1 with --quick")
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
@@ -195,10 +244,8 @@ def main(argv=None) -> list[dict]:
             parser.error(f"--envs: {env_id!r} is not one of {ENV_IDS}")
     for env_id, name, overrides, target in [case for case in CASES if case[0] in chosen]:
         atari = env_id.startswith("ALE/")
-        raw_steps = args.raw_steps or ((2_000 if atari else 20_000) if args.quick
-                                       else (8_000 if atari else 100_000))
-        batches = args.batches or ((1 if atari else 4) if args.quick else (3 if atari else 20))
-        rows.append(measure(env_id, name, overrides, target, raw_steps, batches, repeats))
+        batches = args.batches or ((1 if atari else 4) if args.quick else (4 if atari else 20))
+        rows.append(measure(env_id, name, overrides, target, args.raw_steps, batches, repeats))
         r = rows[-1]
         print(f"{env_id} ({r['config']}): raw {r['raw_steps_per_s']:,.0f} steps/s, pipeline "
               f"{r['pipeline_frames_per_s']:,.0f} frames/s ({100 * r['ratio']:.1f}%, target "

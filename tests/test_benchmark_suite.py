@@ -154,13 +154,17 @@ def test_peer_clock_evaluates_on_the_protocols_schedule():
 
 def test_collection_ceiling_reports_ratios(tmp_path):
     rows = collection_ceiling.main(["--envs", "CartPole-v1", "--raw-steps", "800",
-                                    "--batches", "1", "--repeats", "1", "--out", str(tmp_path)])
+                                    "--batches", "3", "--repeats", "1", "--out", str(tmp_path)])
     assert [(r["config"], r["num_envs"]) for r in rows] == [
         ("recipes/trpo/config.yaml", 8), ("recipes/trpo/config_fast.yaml", 128)]
     for row in rows:
-        assert row["target"] == 0.30
-        assert row["ratio"] == pytest.approx(row["pipeline_frames_per_s"]
-                                             / row["raw_steps_per_s"])
+        assert row["target"] == 0.30 and row["rounds"] == 3
+        samples = row["samples"]
+        paired = [p / r for p, r in zip(samples["pipeline"], samples["raw"], strict=True)]
+        assert row["paired_ratios"] == pytest.approx(paired) and len(paired) == 3
+        assert row["ratio"] == pytest.approx(sorted(paired)[1])  # the median of the pairs
+        assert row["ratio_of_medians"] == pytest.approx(row["pipeline_frames_per_s"]
+                                                        / row["raw_steps_per_s"])
         assert row["met"] == (row["ratio"] >= 0.30)
     saved = json.loads((tmp_path / "collection_ceiling.json").read_text())
     assert [r["env"] for r in saved] == ["CartPole-v1", "CartPole-v1"]
@@ -201,7 +205,7 @@ def test_collection_ceiling_keeps_the_rows_it_did_not_measure(tmp_path):
     assert rows[0]["ratio"] != 9.0 and rows[0]["repeats"] == 1
     assert rows[2] == breakout  # and the undated row is dropped: no provenance
     md = (tmp_path / "collection_ceiling.md").read_text()
-    assert "| 2026-01-01, ×3, `earlier` |" in md
+    assert "| 2026-01-01, ? rounds (×3), `earlier` |" in md
 
 
 FAKE_RECIPE = '''
