@@ -166,7 +166,8 @@ def measure(env_id: str, name: str, overrides: tuple, target: float, raw_steps: 
     return {"env": env_id, "config": " ".join([f"recipes/trpo/{name}.yaml", *overrides]),
             "num_envs": cfg.env.num_envs, "frames_per_batch": cfg.collector.frames_per_batch,
             "raw_steps_per_s": med["raw"], "raw_default_obs_steps_per_s": med["raw_default_obs"],
-            "ratio_vs_default_obs": paired("pipeline", "raw_default_obs"),
+            # None where the pipeline's frames are gymnasium's default ones (no second baseline)
+            "ratio_vs_default_obs": paired("pipeline", "raw_default_obs") if differs else None,
             "pipeline_frames_per_s": med["pipeline"],
             "pipeline_random_policy_frames_per_s": med["pipeline_random_policy"],
             "ratio": ratio, "ratio_of_medians": med["pipeline"] / med["raw"],
@@ -212,7 +213,7 @@ def to_markdown(rows: list[dict]) -> str:
     ]
     for r in rows:
         vs_default = (f"{100 * r['ratio_vs_default_obs']:.1f}%"
-                      if "ratio_vs_default_obs" in r else "—")
+                      if r.get("ratio_vs_default_obs") is not None else "—")
         lines.append(
             f"| {r['env']} (`{r['config']}`) | {r['num_envs']} × {r['frames_per_batch']:,} "
             f"| {r['raw_steps_per_s']:,.0f} | {r['pipeline_frames_per_s']:,.0f} "
