@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import platform
 import statistics
 import sys
@@ -54,6 +55,9 @@ from torchrl.collectors import Collector
 from torchrl_mirror.envs import make_env
 from torchrl_mirror.envs.atari import V5_FRAME_SKIP, V5_STICKY_ACTIONS, atari_make_kwargs
 from torchrl_mirror.models import make_actor
+
+sys.path.insert(0, str(Path(__file__).parent))
+from protocol import bootstrap_ci  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = [  # (env id, recipe config, overrides, target ratio)
@@ -189,25 +193,44 @@ def merge(previous: list[dict], rows: list[dict]) -> list[dict]:
     return sorted(kept + rows, key=lambda r: order.get(r["config"], len(order)))
 
 
-def spread(values: list[float]) -> str:
-    """The 10th–90th percentile range of the paired ratios, in percent."""
-    if len(values) < 2:
-        return f"{100 * values[0]:.0f}%" if values else "—"
-    q = statistics.quantiles(values, n=10, method="inclusive")
-    return f"{100 * q[0]:.0f}–{100 * q[-1]:.0f}%"
+def median_interval(values: list[float]) -> tuple[float, float]:
+    """Bootstrap 95% interval of the median of the paired ratios (protocol.py)."""
+    return bootstrap_ci(values) if len(values) > 1 else (math.nan, math.nan)
+
+
+def interval(values: list[float]) -> str:
+    lo, hi = median_interval(values)
+    return "—" if math.isnan(lo) else f"{100 * lo:.1f}–{100 * hi:.1f}%"
+
+
+def verdict(row: dict) -> str:
+    """``yes`` / ``**no**`` on the median, and "within noise" when its interval reaches
+    across the target."""
+    lo, hi = median_interval(row.get("paired_ratios", []))
+    if row["ratio"] >= row["target"]:
+        return "yes, within noise" if lo < row["target"] else "yes"
+    return "**no**, within noise" if hi >= row["target"] else "**no**"
+
+
+def rounds(row: dict) -> str:
+    """``3 × 4 rounds``: repeats × rounds per repeat."""
+    repeats, total = row.get("repeats"), row.get("rounds")
+    if repeats and total:
+        return f"{repeats} × {total // repeats} rounds"
+    return f"×{repeats or '?'}"
 
 
 def to_markdown(rows: list[dict]) -> str:
     lines = [
         "Collection ceiling, one torch thread. Rates are medians over the row's rounds; a "
-        "ratio is the median over rounds of pipeline ÷ raw timed seconds apart in one round "
-        "(the 10th–90th percentile of those paired ratios beside it); each row's date, "
-        f"rounds and command beside it. {platform.machine()}, torch {torch.__version__}, "
-        f"gymnasium {gym.__version__}.",
+        "ratio is the median over rounds of pipeline ÷ raw timed seconds apart in one round, "
+        "with a bootstrap 95% interval of that median (\"within noise\": the interval "
+        "reaches across the target); each row's date, repeats × rounds and command beside "
+        f"it. {platform.machine()}, torch {torch.__version__}, gymnasium {gym.__version__}.",
         "",
         "| env (recipe config) | envs × frames/batch | raw gymnasium steps/s (the "
-        "pipeline's ALE frames) | pipeline frames/s | pipeline ÷ raw | paired ratios, "
-        "10th–90th pct | target | met | pipeline, random policy ÷ raw | pipeline ÷ raw "
+        "pipeline's ALE frames) | pipeline frames/s | pipeline ÷ raw | its 95% interval "
+        "| target | met | pipeline, random policy ÷ raw | pipeline ÷ raw "
         "with gymnasium's default frames | date, command |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
@@ -217,11 +240,10 @@ def to_markdown(rows: list[dict]) -> str:
         lines.append(
             f"| {r['env']} (`{r['config']}`) | {r['num_envs']} × {r['frames_per_batch']:,} "
             f"| {r['raw_steps_per_s']:,.0f} | {r['pipeline_frames_per_s']:,.0f} "
-            f"| {100 * r['ratio']:.1f}% | {spread(r.get('paired_ratios', []))} "
-            f"| ≥ {100 * r['target']:.0f}% "
-            f"| {'yes' if r['met'] else '**no**'} | {100 * r['ratio_random_policy']:.1f}% "
-            f"| {vs_default} | {r.get('date', '?')}, {r.get('rounds', '?')} rounds "
-            f"(×{r.get('repeats', '?')}), `{r.get('command', '?')}` |")
+            f"| {100 * r['ratio']:.1f}% | {interval(r.get('paired_ratios', []))} "
+            f"| ≥ {100 * r['target']:.0f}% | {verdict(r)} "
+            f"| {100 * r['ratio_random_policy']:.1f}% | {vs_default} "
+            f"| {r.get('date', '?')}, {rounds(r)}, `{r.get('command', '?')}` |")
     return "\n".join(lines) + "\n"
 
 

@@ -186,6 +186,21 @@ def test_frame_resize_cost_times_both_chains_and_checks_they_agree(tmp_path):
         tmp_path / "frame_resize_cost.md").read_text()
 
 
+def test_collection_ceiling_says_within_noise_when_the_interval_crosses_the_target():
+    wide = [0.5, 0.6, 0.65, 0.72, 0.75, 0.8, 0.9, 0.74]
+    tight = [0.74, 0.75, 0.76, 0.75, 0.74, 0.76]
+    lo, hi = collection_ceiling.median_interval(wide)
+    assert lo < 0.70 < hi
+    row = {"target": 0.70, "paired_ratios": wide, "ratio": 0.73}
+    assert collection_ceiling.verdict(row) == "yes, within noise"
+    assert collection_ceiling.verdict(dict(row, paired_ratios=tight, ratio=0.75)) == "yes"
+    assert collection_ceiling.verdict(dict(row, ratio=0.68)) == "**no**, within noise"
+    low = [x - 0.3 for x in tight]
+    assert collection_ceiling.verdict(dict(row, paired_ratios=low, ratio=0.45)) == "**no**"
+    assert collection_ceiling.interval([0.5]) == "—"  # one round: no interval
+    assert collection_ceiling.rounds({"repeats": 3, "rounds": 12}) == "3 × 4 rounds"
+
+
 def test_collection_ceiling_keeps_the_rows_it_did_not_measure(tmp_path):
     breakout = {"env": "ALE/Breakout-v5", "config": "recipes/trpo/config_atari.yaml",
                 "num_envs": 8, "frames_per_batch": 4096, "raw_steps_per_s": 100.0,
@@ -205,7 +220,7 @@ def test_collection_ceiling_keeps_the_rows_it_did_not_measure(tmp_path):
     assert rows[0]["ratio"] != 9.0 and rows[0]["repeats"] == 1
     assert rows[2] == breakout  # and the undated row is dropped: no provenance
     md = (tmp_path / "collection_ceiling.md").read_text()
-    assert "| 2026-01-01, ? rounds (×3), `earlier` |" in md
+    assert "| 2026-01-01, ×3, `earlier` |" in md
 
 
 FAKE_RECIPE = '''

@@ -77,3 +77,54 @@ def test_a_size_below_one_is_refused(size):
 def test_an_image_without_two_dims_is_refused_by_shape():
     with pytest.raises(ValueError, match=r"expected \[\.\.\., H, W\] images, got shape \(7,\)"):
         LinearResize(4)(TensorDict({"observation": torch.zeros(7)}, []))
+
+
+def test_float_frames_are_not_rescaled_as_torchrl_does_not():
+    frames = torch.rand(3, 50, 40, generator=torch.Generator().manual_seed(1))
+    ours = LinearResize(16)(TensorDict({"observation": frames}, [3]))["observation"]
+    ref = torchrl_chain(16, 16)(TensorDict({"observation": frames}, [3]))["observation"]
+    assert (ours - ref).abs().max() < 1e-6 and ours.max() > 0.5  # in [0, 1], not / 255
+    doubled = LinearResize(16, scale=2.0)(TensorDict({"observation": frames}, [3]))
+    assert (doubled["observation"] - 2 * ref).abs().max() < 1e-5
+
+
+def test_nested_keys_other_out_keys_and_their_spec():
+    from torchrl.data import Composite, UnboundedDiscrete
+
+    resize = LinearResize((6, 5), in_keys=[("pixels", "gray")], out_keys=["small"])
+    frames = torch.randint(0, 256, (4, 30, 20), dtype=torch.uint8)
+    td = resize(TensorDict({"pixels": {"gray": frames}}, [4]))
+    assert td["small"].shape == (4, 30) and td["pixels", "gray"] is frames  # input kept
+    spec = Composite(pixels=Composite(gray=UnboundedDiscrete(shape=(4, 30, 20),
+                                                            dtype=torch.uint8), shape=(4,)),
+                     shape=(4,))
+    out = resize.transform_observation_spec(spec.clone())
+    assert out["small"].shape == (4, 30) and out["small"].dtype == torch.float32
+    assert out["small"].is_in(td["small"])
+    assert out["pixels", "gray"].shape == (4, 30, 20)  # the source spec is left alone
+
+
+def test_a_reset_without_the_image_passes_through_as_with_torchrl_resize():
+    resize = LinearResize(4)
+    td = TensorDict({"other": torch.zeros(2)}, [2])
+    assert resize._reset(td, td.clone()).keys() == td.keys()
+    assert resize.missing_tolerance is False  # restored after the reset
+    with pytest.raises(KeyError):
+        resize(TensorDict({"other": torch.zeros(2)}, [2]))  # a step still needs the image
+
+
+def test_a_pickled_copy_drops_the_weight_cache_and_resizes_alike():
+    import pickle
+
+    resize = LinearResize(8)
+    frames = torch.randint(0, 256, (2, 24, 24), dtype=torch.uint8)
+    before = resize(TensorDict({"observation": frames}, [2]))["observation"]
+    copy = pickle.loads(pickle.dumps(resize))
+    assert resize._weights and not copy._weights
+    assert torch.equal(copy(TensorDict({"observation": frames}, [2]))["observation"], before)
+
+
+def test_the_breakout_env_passes_torchrls_spec_check():
+    from torchrl.envs.utils import check_env_specs
+
+    check_env_specs(make_env("ALE/Breakout-v5", 2, seed=0), seed=0)

@@ -6,7 +6,7 @@ r"""The seed's Atari observation (§4.2.3): a 64×64 grayscale frame, flattened 
   no RGB frame is ever built), and :class:`~torchrl_mirror.envs.linear_resize.LinearResize`
   finishes it: TorchRL's ``ToTensorImage`` (scale to [0, 1]) → ``Resize(64, 64)`` →
   ``FlattenObservation`` as two matrix products, equal to that chain to float32 rounding
-  and about 2.5× faster (``benchmarks/frame_resize_cost.py``).
+  and 2.2× faster in ``benchmarks/frame_resize_cost.py``.
 - ``"transform"``: ALE's RGB frames through TorchRL's ``ToTensorImage`` → ``GrayScale``
   → ``Resize(64, 64)`` → ``FlattenObservation``, the seed's description word for word.
 

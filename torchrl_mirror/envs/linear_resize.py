@@ -12,9 +12,11 @@ rows of an identity matrix with ``torch.nn.functional.interpolate(mode="bilinear
 antialias=True)`` (the kernel torchvision's ``resize``, and so TorchRL's ``Resize``, call
 on tensors), in float64. Its frames equal ``ToTensorImage → Resize → FlattenObservation``
 to float32 rounding (``tests/envs/test_linear_resize.py`` checks 1e-6 on random and on
-Breakout frames), in less time: on 8 Breakout frames 210×160 → 64×64, one torch thread,
-two small matmuls take about 0.7 ms where the chain takes about 1.7–2.0 ms
-(``benchmarks/collection_ceiling.py`` measures the effect on the whole pipeline).
+Breakout frames; on CUDA with TF32 matmuls allowed, ``torch.backends.cuda.matmul.
+allow_tf32``, expect about 1e-3 instead), in less time: 8 uint8 frames of Breakout's size,
+210×160 → 64×64, one torch thread, take 0.80 ms against 1.77 ms for TorchRL's chain
+(``benchmarks/frame_resize_cost.py``; ``benchmarks/collection_ceiling.py`` measures the
+effect on the whole collector).
 
 Example:
     >>> import torch
@@ -54,13 +56,13 @@ class LinearResize(Transform):
 
     Args:
         size: ``h`` (square) or ``(h, w)``.
-        scale: multiplies the result; ``1/255`` (the default) maps uint8 frames to [0, 1]
-            as ``ToTensorImage`` does.
+        scale: multiplies the result. ``None`` (the default) does what ``ToTensorImage``
+            does: 1/255 for integer frames (uint8 → [0, 1]) and 1 for floating frames.
         flatten: flatten the last two dims, as ``FlattenObservation(-2, -1)``.
         in_keys / out_keys: the image keys (default ``["observation"]``).
     """
 
-    def __init__(self, size: int | Sequence[int], scale: float = 1 / 255,
+    def __init__(self, size: int | Sequence[int], scale: float | None = None,
                  flatten: bool = True, *, in_keys: Sequence[NestedKey] | None = None,
                  out_keys: Sequence[NestedKey] | None = None):
         in_keys = list(in_keys) if in_keys is not None else ["observation"]
@@ -68,14 +70,22 @@ class LinearResize(Transform):
         h, w = (size, size) if isinstance(size, int) else tuple(size)
         if h < 1 or w < 1:
             raise ValueError(f"LinearResize: size must be ≥ 1, got {size!r}")
-        self.size, self.scale, self.flatten = (h, w), float(scale), flatten
-        self._weights: dict[tuple, tuple[torch.Tensor, torch.Tensor]] = {}
+        self.size, self.flatten = (h, w), flatten
+        self.scale = None if scale is None else float(scale)
+        self._weights: dict[tuple, tuple[torch.Tensor, torch.Tensor]] = {}  # a cache
+
+    def scale_for(self, dtype: torch.dtype) -> float:
+        """The factor applied to frames of ``dtype``."""
+        if self.scale is not None:
+            return self.scale
+        return 1.0 if dtype.is_floating_point else 1 / 255
 
     def _weights_for(self, frame: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        key = (*frame.shape[-2:], frame.device)
+        scale = self.scale_for(frame.dtype)
+        key = (*frame.shape[-2:], frame.device, scale)
         if key not in self._weights:
             (h, w), (n_h, n_w) = self.size, frame.shape[-2:]
-            rows = (interpolation_weights(n_h, h).T * self.scale).to(torch.float32)
+            rows = (interpolation_weights(n_h, h).T * scale).to(torch.float32)
             cols = interpolation_weights(n_w, w).to(torch.float32)
             self._weights[key] = (rows.contiguous().to(frame.device),
                                   cols.contiguous().to(frame.device))
@@ -91,18 +101,29 @@ class LinearResize(Transform):
 
     def _reset(self, tensordict: TensorDictBase,
                tensordict_reset: TensorDictBase) -> TensorDictBase:
-        return self._call(tensordict_reset)
+        # as TorchRL's Resize: a reset that does not return the image passes through
+        tolerant = self.missing_tolerance
+        self.set_missing_tolerance(True)
+        try:
+            return self._call(tensordict_reset)
+        finally:
+            self.set_missing_tolerance(tolerant)
+
+    def __getstate__(self) -> dict:
+        state = super().__getstate__()
+        state["_weights"] = {}  # rebuilt on first use, on the receiver's device
+        return state
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         for in_key, out_key in zip(self.in_keys, self.out_keys, strict=True):
             spec = observation_spec[in_key]
             shape = self._apply_transform(torch.zeros(spec.shape[-2:])).shape
             shape = torch.Size([*spec.shape[:-2], *shape])
-            # integer frames (uint8 comes as UnboundedDiscrete) and Bounded specs have
-            # finite bounds; the weights are non-negative, so bounds map to bounds
-            if isinstance(spec, Bounded) or not spec.dtype.is_floating_point:
-                low = self._apply_transform(spec.space.low.to(torch.float32))
-                high = self._apply_transform(spec.space.high.to(torch.float32))
+            # uint8 frames (GymWrapper gives them as UnboundedDiscrete) and Bounded specs
+            # have finite bounds; the weights are non-negative, so bounds map to bounds
+            if isinstance(spec, Bounded) or spec.dtype == torch.uint8:
+                low = self._apply_transform(spec.space.low).to(torch.float32)
+                high = self._apply_transform(spec.space.high).to(torch.float32)
                 new = Bounded(low=low, high=high, shape=shape, dtype=torch.float32,
                               device=spec.device)
             else:
@@ -111,5 +132,6 @@ class LinearResize(Transform):
         return observation_spec
 
     def __repr__(self) -> str:
-        return (f"{type(self).__name__}(size={self.size}, scale={self.scale:.6g}, "
-                f"flatten={self.flatten}, in_keys={self.in_keys})")
+        scale = "auto" if self.scale is None else f"{self.scale:.6g}"
+        return (f"{type(self).__name__}(size={self.size}, scale={scale}, "
+                f"flatten={self.flatten}, in_keys={self.in_keys}, out_keys={self.out_keys})")
