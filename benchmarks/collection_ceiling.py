@@ -55,9 +55,10 @@ from torchrl.collectors import Collector
 from torchrl_mirror.envs import make_env
 from torchrl_mirror.envs.atari import V5_FRAME_SKIP, V5_STICKY_ACTIONS, atari_make_kwargs
 from torchrl_mirror.models import make_actor
+from torchrl_mirror.training import env_options
 
 sys.path.insert(0, str(Path(__file__).parent))
-from protocol import bootstrap_ci  # noqa: E402
+from protocol import bootstrap_ci, recorded_command  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = [  # (env id, recipe config, overrides, target ratio)
@@ -108,7 +109,7 @@ class PipelineStream:
     batch is a warm-up."""
 
     def __init__(self, cfg, with_policy: bool, seed: int, batches: int):
-        env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed, grayscale=cfg.env.grayscale)
+        env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed, **env_options(cfg))
         actor = None
         if with_policy:
             obs_dim = env.observation_spec["observation"].shape[-1]
@@ -163,21 +164,22 @@ def measure(env_id: str, name: str, overrides: tuple, target: float, raw_steps: 
                 stream.close()
     med = {k: statistics.median(v) for k, v in rates.items()}
 
-    def paired(num: str, den: str) -> float:
-        return statistics.median(a / b for a, b in zip(rates[num], rates[den], strict=True))
+    def pairs(num: str, den: str) -> list[float]:
+        return [a / b for a, b in zip(rates[num], rates[den], strict=True)]
 
-    ratio = paired("pipeline", "raw")
+    paired_ratios = pairs("pipeline", "raw")
+    ratio = statistics.median(paired_ratios)
     return {"env": env_id, "config": " ".join([f"recipes/trpo/{name}.yaml", *overrides]),
             "num_envs": cfg.env.num_envs, "frames_per_batch": cfg.collector.frames_per_batch,
             "raw_steps_per_s": med["raw"], "raw_default_obs_steps_per_s": med["raw_default_obs"],
             # None where the pipeline's frames are gymnasium's default ones (no second baseline)
-            "ratio_vs_default_obs": paired("pipeline", "raw_default_obs") if differs else None,
+            "ratio_vs_default_obs": (statistics.median(pairs("pipeline", "raw_default_obs"))
+                                     if differs else None),
             "pipeline_frames_per_s": med["pipeline"],
             "pipeline_random_policy_frames_per_s": med["pipeline_random_policy"],
             "ratio": ratio, "ratio_of_medians": med["pipeline"] / med["raw"],
-            "ratio_random_policy": paired("pipeline_random_policy", "raw"),
-            "paired_ratios": [a / b for a, b in zip(rates["pipeline"], rates["raw"],
-                                                    strict=True)],
+            "ratio_random_policy": statistics.median(pairs("pipeline_random_policy", "raw")),
+            "paired_ratios": paired_ratios,
             "target": target, "met": ratio >= target, "date": str(date.today()),
             "rounds": len(rates["raw"]), "samples": rates}
 
@@ -273,11 +275,7 @@ def main(argv=None) -> list[dict]:
         print(f"{env_id} ({r['config']}): raw {r['raw_steps_per_s']:,.0f} steps/s, pipeline "
               f"{r['pipeline_frames_per_s']:,.0f} frames/s ({100 * r['ratio']:.1f}%, target "
               f"{100 * r['target']:.0f}%)", flush=True)
-    shown = list(sys.argv[1:] if argv is None else argv)
-    if "--out" in shown:  # the output folder may be a path of this machine
-        i = shown.index("--out")
-        del shown[i:i + 2]
-    command = " ".join(["bash .ci/venv python benchmarks/collection_ceiling.py", *shown])
+    command = recorded_command("collection_ceiling.py", sys.argv[1:] if argv is None else argv)
     for r in rows:
         r["command"], r["repeats"] = command, repeats
     args.out.mkdir(parents=True, exist_ok=True)

@@ -29,6 +29,9 @@ from torchrl.envs import Compose, FlattenObservation, Resize, ToTensorImage
 
 from torchrl_mirror.envs.linear_resize import LinearResize
 
+sys.path.insert(0, str(Path(__file__).parent))
+from protocol import recorded_command  # noqa: E402
+
 
 def mean_call_s(fn, repeats: int) -> float:
     fn()  # warm-up (LinearResize builds its weights on the first call)
@@ -36,16 +39,6 @@ def mean_call_s(fn, repeats: int) -> float:
     for _ in range(repeats):
         fn()
     return (time.perf_counter() - start) / repeats
-
-
-def command(argv: list[str]) -> str:
-    """The command line that gave the result, less ``--out`` (a path of this machine)."""
-    shown = []
-    for i, a in enumerate(argv):
-        if a.startswith("--out") or (i and argv[i - 1] == "--out"):
-            continue
-        shown.append(a)
-    return " ".join(["bash .ci/venv python benchmarks/frame_resize_cost.py", *shown])
 
 
 def main(argv=None) -> dict:
@@ -83,7 +76,8 @@ def main(argv=None) -> dict:
         "rounds": args.rounds, "ms": {n: 1e3 * statistics.median(t) for n, t in times.items()},
         "samples_ms": {n: [1e3 * x for x in t] for n, t in times.items()},
         "speedup": ref_t / our_t, "max_gap_grey_levels": float((ours - ref).abs().max() * 255),
-        "command": command(sys.argv[1:] if argv is None else argv),
+        "command": recorded_command("frame_resize_cost.py",
+                                    sys.argv[1:] if argv is None else argv),
     }
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "frame_resize_cost.json").write_text(json.dumps(result, indent=1) + "\n")

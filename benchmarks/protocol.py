@@ -71,6 +71,19 @@ def bootstrap_ci(
     return (lo, hi)
 
 
+def recorded_command(script: str, argv: Sequence[str]) -> str:
+    """The command line a result records: ``bash .ci/venv python benchmarks/<script>`` and
+    its arguments, less ``--out`` and its value (a path of this machine).
+
+    Example:
+        >>> recorded_command("x.py", ["--quick", "--out", "/tmp/r", "--envs=a"])
+        'bash .ci/venv python benchmarks/x.py --quick --envs=a'
+    """
+    shown = [a for i, a in enumerate(argv)
+             if not (a == "--out" or a.startswith("--out=") or (i and argv[i - 1] == "--out"))]
+    return " ".join([f"bash .ci/venv python benchmarks/{script}", *shown])
+
+
 def missing_as(values: Sequence[float | None], budget: float) -> list[float]:
     """Runs that never reach a threshold count as the full budget (a lower bound)."""
     return [budget if v is None else float(v) for v in values]

@@ -8,7 +8,14 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from protocol import bootstrap_ci, first_and_stable, iqm, median, missing_as  # noqa: E402
+from protocol import (  # noqa: E402
+    bootstrap_ci,
+    first_and_stable,
+    iqm,
+    median,
+    missing_as,
+    recorded_command,
+)
 
 
 def test_first_and_stable_thresholds():
@@ -27,3 +34,10 @@ def test_aggregates():
     assert lo == hi == 5.0
     lo, hi = bootstrap_ci(list(range(100)), seed=1)
     assert lo < median(list(range(100))) < hi and hi - lo < 30
+
+
+def test_recorded_command_drops_the_output_folder_and_keeps_the_rest():
+    assert (recorded_command("x.py", ["--quick", "--out", "/tmp/r", "--envs=a"])
+            == "bash .ci/venv python benchmarks/x.py --quick --envs=a")
+    assert recorded_command("x.py", ["--out=/tmp/r"]) == "bash .ci/venv python benchmarks/x.py"
+    assert recorded_command("x.py", []) == "bash .ci/venv python benchmarks/x.py"
