@@ -32,6 +32,7 @@ frame_resize_cost = _load("benchmark_frame_resize_cost", "frame_resize_cost.py")
 ProtocolClock = _load("benchmark_peers_common", "peers/common.py").ProtocolClock
 
 
+@pytest.mark.slow
 def test_quick_run_of_our_side_writes_jsonl_markdown_png_and_docs(tmp_path):
     out, docs = tmp_path / "out", tmp_path / "benchmarks.md"
     docs.write_text(f"# Title\n\nkept above\n\n{report.BEGIN}\nstale numbers 12345\n"
@@ -152,6 +153,7 @@ def test_peer_clock_evaluates_on_the_protocols_schedule():
     assert clock.eval_seconds > 0 and calls
 
 
+@pytest.mark.slow
 def test_collection_ceiling_reports_ratios(tmp_path):
     rows = collection_ceiling.main(["--envs", "CartPole-v1", "--raw-steps", "800",
                                     "--batches", "3", "--repeats", "1", "--out", str(tmp_path)])

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,21 +62,28 @@ def test_recipe_rejects_bad_settings(tmp_path):
     assert not any(tmp_path.iterdir())  # nothing half-written
 
 
+@pytest.mark.parametrize("override,message", [
+    ("schedule.kind=cosine", "schedule: schedule kind must be one of"),
+    ("n_iterations=abc", "n_iterations must be an integer ≥ 1, got 'abc'"),
+    ("garnet.branching=99", "garnet: branching must be in"),
+])
+def test_a_composed_bad_setting_is_named_before_anything_is_written(tmp_path, override,
+                                                                    message):
+    with initialize_config_dir(config_dir=str(RECIPE.parent), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[override])
+    with pytest.raises(ValueError) as err:
+        _load_recipe().run(cfg, tmp_path)
+    assert str(err.value).startswith(message)
+    assert not any(tmp_path.iterdir())
+
+
 def test_recipe_cli_reports_one_line_error(tmp_path):
     run_dir = tmp_path / "run"
-    for override, message in [
-        ("schedule.kind=cosine", "error: schedule: schedule kind must be one of"),
-        ("n_iterations=abc", "error: n_iterations must be an integer"),
-        ("garnet.branching=99", "error: garnet: branching must be in"),
-    ]:
-        proc = subprocess.run(
-            [sys.executable, str(RECIPE), f"hydra.run.dir={run_dir}", override],
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
-        assert proc.returncode == 2, override
-        assert message in proc.stderr, proc.stderr
-        assert "Traceback" not in proc.stderr
-        assert len(proc.stderr.strip().splitlines()) == 1
-        assert not run_dir.exists()  # no half-written run folder is left behind
+    proc = subprocess.run(
+        [sys.executable, str(RECIPE), f"hydra.run.dir={run_dir}", "n_iterations=abc"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "error: n_iterations must be an integer ≥ 1, got 'abc'"]
+    assert not run_dir.exists()  # no half-written run folder is left behind

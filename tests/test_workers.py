@@ -12,6 +12,8 @@ import torch.multiprocessing as mp
 from torchrl_mirror.optim import make_optimizer
 from torchrl_mirror.training import WorkerError, WorkerPool
 
+pytestmark = pytest.mark.slow  # Hogwild worker processes: slow tier
+
 
 def _raise_at_rank_one(rank, control, counter):
     while control.checkpoint():

@@ -41,6 +41,7 @@ def test_interpolation_weights_are_a_non_negative_partition_of_unity():
     torch.testing.assert_close(interpolation_weights(9, 9), torch.eye(9, dtype=torch.float64))
 
 
+@pytest.mark.slow
 def test_breakout_observations_equal_the_torchrl_chain_on_reset_and_step():
     from gymnasium.vector import AutoresetMode, SyncVectorEnv
     from torchrl.envs import GymWrapper, RewardSum, TransformedEnv
@@ -124,6 +125,7 @@ def test_a_pickled_copy_drops_the_weight_cache_and_resizes_alike():
     assert torch.equal(copy(TensorDict({"observation": frames}, [2]))["observation"], before)
 
 
+@pytest.mark.slow
 def test_the_breakout_env_passes_torchrls_spec_check():
     from torchrl.envs.utils import check_env_specs
 

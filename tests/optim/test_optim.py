@@ -201,6 +201,7 @@ def _dual_averaging_fix_setup():
     return mdp, actor, step_size, target, da
 
 
+@pytest.mark.slow
 def test_dual_averaging_fix_converges_to_the_exact_regularized_optimum():
     mdp, actor, step_size, target, da = _dual_averaging_fix_setup()
     gaps = []
@@ -215,6 +216,7 @@ def test_dual_averaging_fix_converges_to_the_exact_regularized_optimum():
     assert gaps[-1] < 1e-3 < gaps[0]
 
 
+@pytest.mark.slow
 def test_closed_form_mode_approaches_the_exact_reps_step():
     mdp = FiniteMDP.garnet(6, 3, branching=2, seed=3)
     actor = tabular_actor(random_logits(mdp, 0))
@@ -270,6 +272,7 @@ def test_state_dict_round_trip_reproduces_the_next_step(mode):
     assert md2.iteration == 2
 
 
+@pytest.mark.slow
 def test_dual_averaging_with_plain_advantages_settles_on_a_biased_point():
     """Neu et al.'s caveat: without the entropy in the value (plain A^π), the same
     iteration does not reach the regularized optimum."""

@@ -43,6 +43,7 @@ def reps_step(mdp, pi, n, *, next_value, epsilon=0.5, seed=0):
     return policy_of(actor, mdp.n_states), exact, info
 
 
+@pytest.mark.slow
 def test_state_action_mean_reps_step_approaches_the_exact_step_on_river_swim():
     """RiverSwim's stochastic currents: the sampled-s' dual is biased (Jensen), the
     state-action-mean dual converges to the exact step at the learned step size."""
@@ -56,6 +57,7 @@ def test_state_action_mean_reps_step_approaches_the_exact_step_on_river_swim():
     assert tv(RIVER_POLICY, exact) > 0.1  # the step moves the policy
 
 
+@pytest.mark.slow
 def test_sampled_next_value_is_biased_under_stochastic_transitions():
     """The documented Jensen bias: with one sampled s' per sample the large-batch REPS step
     stays far from the exact one on RiverSwim (state 3's right swim is undervalued)."""

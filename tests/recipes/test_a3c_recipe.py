@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from recipe_cli import assert_one_line_error, check_config_error
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "recipes" / "a3c" / "train.py"
@@ -92,6 +93,7 @@ def test_two_workers_update_the_shared_model_and_the_return_rises(tmp_path):
     assert torch.load(ckpt, weights_only=False)["frames"] == summary["frames"]
 
 
+@pytest.mark.slow
 def test_a_killed_worker_ends_the_run_with_its_rank_a_checkpoint_and_status_1(tmp_path):
     proc, pids = start_long_run(tmp_path / "run")
     signalled = time.time_ns()
@@ -105,6 +107,7 @@ def test_a_killed_worker_ends_the_run_with_its_rank_a_checkpoint_and_status_1(tm
     assert not alive(pids[0])  # the other worker was stopped too
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_every_worker_and_leaves_a_resumable_checkpoint(tmp_path):
     proc, pids = start_long_run(tmp_path / "a")
     signalled = time.time_ns()
@@ -131,6 +134,7 @@ def test_ctrl_c_stops_every_worker_and_leaves_a_resumable_checkpoint(tmp_path):
     assert summary["updates"] > sum(state["iterations"])  # it trained on from there
 
 
+@pytest.mark.slow
 def test_the_dual_averaging_variant_trains_with_a_falling_entropy_coefficient(tmp_path):
     proc = run(tmp_path / "run", "variant=dual_averaging", "collector.total_frames=4000",
                "workers=1", "logger.backend=csv")
@@ -142,6 +146,7 @@ def test_the_dual_averaging_variant_trains_with_a_falling_entropy_coefficient(tm
     assert coeff == pytest.approx(1 / (10 * summary["updates"]), rel=1e-6)
 
 
+@pytest.mark.slow
 def test_ray_backend_with_two_workers(tmp_path):
     proc = run(tmp_path / "run", "backend=ray", "workers=2", "collector.total_frames=2000",
                timeout=400)
@@ -153,21 +158,29 @@ def test_ray_backend_with_two_workers(tmp_path):
 @pytest.mark.parametrize(
     "override,message",
     [
-        ("variant=sync", "variant: one of ['a3c', 'dual_averaging']"),
-        ("workers=0", "workers: must be an integer ≥ 1"),
-        ("optim.name=sgd", "optim.name: one of ('rmsprop', 'adam')"),
-        ("backend=mpi", "backend: hogwild or ray"),
-        ("loss.entropy_coeff=0", "loss.entropy_coeff: must be > 0"),
-        ("env.id=CartPole-v9", "env.id: unknown gymnasium environment"),
+        ("variant=sync", "variant: one of ['a3c', 'dual_averaging'], got 'sync'"),
+        ("workers=0", "workers: must be an integer ≥ 1, got 0"),
+        ("optim.name=sgd", "optim.name: one of ('rmsprop', 'adam'), got 'sgd'"),
+        ("backend=mpi", "backend: hogwild or ray, got 'mpi'"),
+        ("loss.entropy_coeff=0", "loss.entropy_coeff: must be > 0, got 0"),
+        ("env.id=CartPole-v9",
+         "env.id: unknown gymnasium environment 'CartPole-v9'; did you mean one of "
+         "['CartPole-v0', 'CartPole-v1', 'phys2d/CartPole-v0', 'phys2d/CartPole-v1']?"),
+        ("seed=1.5", "seed: must be an integer, got 1.5"),
     ],
 )
-def test_bad_settings_stop_with_one_line_and_no_run_folder(tmp_path, override, message):
-    proc = run(tmp_path / "run", override, timeout=120)
-    assert proc.returncode == 2
-    assert len(proc.stderr.strip().splitlines()) == 1 and message in proc.stderr
-    assert not (tmp_path / "run").exists()
+def test_check_config_names_the_bad_setting(override, message):
+    assert check_config_error("a3c", override) == message
 
 
+def test_the_command_line_stops_a_bad_setting_with_one_line_status_2_and_no_run_folder(
+        tmp_path):
+    proc = run(tmp_path / "run", "workers=0", timeout=120)
+    assert_one_line_error(proc.returncode, proc.stderr,
+                          "workers: must be an integer ≥ 1, got 0", tmp_path / "run")
+
+
+@pytest.mark.slow
 def test_atari_config_runs_the_seed_pixel_policy(tmp_path):
     proc = run(tmp_path / "run", "--config-name", "config_atari", "collector.total_frames=200",
                "workers=1", "eval.episodes=1", "eval.max_steps=50", timeout=300)

@@ -8,6 +8,8 @@ import torch
 from torchrl_mirror.envs import make_env
 from torchrl_mirror.envs.atari import atari_make_kwargs, atari_transforms
 
+pytestmark = pytest.mark.slow  # Atari emulators: slow tier
+
 
 def frames(grayscale: str, actions: list[int]) -> torch.Tensor:
     """The observations of one Breakout copy (no sticky actions) under fixed actions."""

@@ -1,30 +1,42 @@
-"""recipes/evaluate.py: a saved policy, evaluated on as many seeded episodes as asked."""
+"""recipes/evaluate.py: a saved policy, evaluated on as many seeded episodes as asked.
+
+The runs it evaluates train in this process (``run_in_process``), and ``evaluate.main``
+runs in it too; one test starts the script itself for the command-line contract."""
 
 from __future__ import annotations
 
+import contextlib
+import importlib.util
+import io
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
+from recipe_cli import RECIPES, cli, run_in_process
 
-ROOT = Path(__file__).resolve().parents[2]
-EVALUATE = ROOT / "recipes" / "evaluate.py"
+EVALUATE = RECIPES / "evaluate.py"
+_spec = importlib.util.spec_from_file_location("recipes_evaluate", EVALUATE)
+evaluate_script = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(evaluate_script)
 
 
 def train(recipe: str, run_dir: Path, *overrides: str) -> Path:
-    proc = subprocess.run([sys.executable, str(ROOT / "recipes" / recipe / "train.py"),
-                           f"hydra.run.dir={run_dir}", "logger.backend=none", *overrides],
-                          capture_output=True, text=True, timeout=300, cwd=ROOT)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    code, stderr = run_in_process(recipe, run_dir, "logger.backend=none", *overrides)
+    assert code == 0, stderr[-2000:]
     return run_dir
 
 
-def evaluate(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(EVALUATE), *args], capture_output=True,
-                          text=True, timeout=300, cwd=ROOT)
+def evaluate(*args: str) -> SimpleNamespace:
+    """``evaluate.main(args)`` in this process: its exit status, stdout and stderr."""
+    out, err, code = io.StringIO(), io.StringIO(), 0
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            evaluate_script.main(list(args))
+        except SystemExit as exit_:
+            code = exit_.code
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +81,8 @@ def test_bad_arguments_stop_with_one_line(cartpole_run, args, message):
     assert proc.returncode == 2 and proc.stderr.strip().splitlines()[-1] == message
 
 
-def test_a_missing_checkpoint_is_named(tmp_path):
-    proc = evaluate(str(tmp_path / "nope.pt"))
-    assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines()[-1].startswith("error: checkpoint: no such checkpoint")
+def test_a_missing_checkpoint_is_named_by_the_command_line(tmp_path):
+    proc = cli(EVALUATE, str(tmp_path / "nope.pt"))
+    assert proc.returncode == 2 and proc.stdout == ""
+    (line,) = proc.stderr.strip().splitlines()
+    assert line.startswith(f"error: checkpoint: no such checkpoint {str(tmp_path / 'nope.pt')!r}")

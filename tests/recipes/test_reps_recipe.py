@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from recipe_cli import assert_one_line_error, check_config_error, compose
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "recipes" / "reps" / "train.py"
@@ -27,6 +28,7 @@ def summary_of(run_dir: Path) -> dict:
     return json.loads((run_dir / "summary.json").read_text())
 
 
+@pytest.mark.slow
 def test_cartpole_return_rises_and_every_iteration_keeps_the_kl_bound(tmp_path):
     proc = run(tmp_path / "run", "collector.total_frames=12288", "eval.interval_frames=4096")
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -45,17 +47,35 @@ def test_cartpole_return_rises_and_every_iteration_keeps_the_kl_bound(tmp_path):
 
 
 def test_river_swim_reaches_the_lp_optimum_within_two_percent(tmp_path):
+    """ρ* from the LP (HiGHS) and ρ of the saved policy, both computed here from the
+    checkpoint's weights and the known model, not read back from the recipe."""
+    from tensordict import TensorDict
+    from torchrl.data import OneHot
+
+    from torchrl_mirror.exact import FiniteMDP
+    from torchrl_mirror.training import configured_actor
+
     proc = run(tmp_path / "run", "--config-name", "config_riverswim",
                "collector.total_frames=49152", "logger.backend=none")
     assert proc.returncode == 0, proc.stderr[-2000:]
     summary = summary_of(tmp_path / "run")
-    assert summary["eval_curve"][0][1] < 0.5 * summary["optimal_average_reward"]
-    assert summary["relative_gap"] < 0.02
-    assert summary["final_eval_return"] == pytest.approx(
-        summary["optimal_average_reward"] * (1 - summary["relative_gap"]))
+    mdp = FiniteMDP.river_swim(6)
+    rho_star = mdp.solve().rho.item()
+    assert summary["optimal_average_reward"] == pytest.approx(rho_star, rel=1e-9)
+    cfg = compose("reps", config="config_riverswim")
+    actor = configured_actor(cfg, 6, OneHot(2))
+    ckpt = sorted((tmp_path / "run" / "checkpoints").glob("*.pt"))[-1]
+    actor.load_state_dict(torch.load(ckpt, weights_only=False)["actor"])
+    with torch.no_grad():
+        logits = actor(TensorDict({"observation": torch.eye(6)}, [6]))["logits"]
+    rho_final = mdp.evaluate(torch.softmax(logits.double(), -1)).rho.item()
+    assert summary["final_eval_return"] == pytest.approx(rho_final, rel=1e-6)
+    assert summary["eval_curve"][0][1] < 0.5 * rho_star  # far from ρ* at the start
+    assert 1 - rho_final / rho_star < 0.02
     assert all(row["kl"] <= row["epsilon"] * 1.1 for row in summary["diagnostics"])
 
 
+@pytest.mark.slow
 def test_resume_continues_from_the_checkpoint(tmp_path):
     common = ("--config-name", "config_riverswim", "logger.backend=none",
               "checkpoint.interval=1")
@@ -82,6 +102,7 @@ def test_resume_continues_from_the_checkpoint(tmp_path):
     assert saved["mirror_descent"]["iteration"] == 4
 
 
+@pytest.mark.slow
 def test_pendulum_advantage_form_return_rises_and_resumes_with_its_critic(tmp_path):
     """config_pendulum (δ = GAE Â, the dual in η_P alone): it swings up within 143k
     frames, every iteration's KL is ε, and a resume restores the critic too."""
@@ -104,6 +125,7 @@ def test_pendulum_advantage_form_return_rises_and_resumes_with_its_critic(tmp_pa
     assert last_eval > first_eval + 500, b["eval_curve"]
 
 
+@pytest.mark.slow
 def test_resume_uses_this_runs_epsilon_not_the_checkpoints(tmp_path):
     common = ("--config-name", "config_riverswim", "logger.backend=none")
     first = run(tmp_path / "a", *common, "collector.total_frames=4096")
@@ -119,23 +141,30 @@ def test_resume_uses_this_runs_epsilon_not_the_checkpoints(tmp_path):
 @pytest.mark.parametrize(
     "override,message",
     [
-        ("loss.epsilon=0", "loss.epsilon: must be > 0"),
-        ("value.kind=tabular", "value.kind: tabular needs a finite/... env"),
-        ("loss.form=bogus", "loss.form: bellman, returns or advantage"),
+        ("loss.epsilon=0", "loss.epsilon: must be > 0, got 0"),
+        ("value.kind=tabular", "value.kind: tabular needs a finite/... env (one-hot observations)"),
+        ("loss.form=bogus", "loss.form: bellman, returns or advantage, got 'bogus'"),
         ("loss.form=advantage env.id=finite/RiverSwim-6 value.kind=tabular",
-         "value.kind: loss.form=advantage fits V as a critic by regression"),
-        ("loss.gae_lambda=1.5", "loss.gae_lambda: must be in [0, 1]"),
-        ("value.critic_epochs=0", "value.critic_epochs: must be > 0"),
-        ("env.id=finite/RiverSwim", "env.id: unknown finite MDP 'finite/RiverSwim'"),
-        ("env.id=ALE/Breakout-v5", "env.id: the REPS recipe has no pixel config"),
-        ("loss.next_value=mean", "loss.next_value: sample or state_action_mean"),
+         "value.kind: loss.form=advantage fits V as a critic by regression; use mlp, fourier "
+         "or polynomial"),
+        ("loss.gae_lambda=1.5", "loss.gae_lambda: must be in [0, 1], got 1.5"),
+        ("value.critic_epochs=0", "value.critic_epochs: must be > 0, got 0"),
+        ("env.id=finite/RiverSwim",
+         "env.id: unknown finite MDP 'finite/RiverSwim'; use finite/RiverSwim-<n> or "
+         "finite/Garnet-<states>-<actions>-<branching>-s<seed>"),
+        ("env.id=ALE/Breakout-v5",
+         "env.id: the REPS recipe has no pixel config; use classic control or finite/... ids"),
+        ("loss.next_value=mean", "loss.next_value: sample or state_action_mean, got 'mean'"),
         ("loss.form=returns loss.next_value=state_action_mean",
-         "loss.next_value: state_action_mean averages"),
+         "loss.next_value: state_action_mean averages r + γV(s'); it needs loss.form=bellman"),
     ],
 )
-def test_bad_settings_stop_with_one_line_and_no_run_folder(tmp_path, override, message):
-    proc = run(tmp_path / "run", *override.split(), timeout=120)
-    assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == [f"error: {proc.stderr.strip()[7:]}"]
-    assert message in proc.stderr
-    assert not (tmp_path / "run").exists()
+def test_check_config_names_the_bad_setting(override, message):
+    assert check_config_error("reps", *override.split()) == message
+
+
+def test_the_command_line_stops_a_bad_setting_with_one_line_status_2_and_no_run_folder(
+        tmp_path):
+    proc = run(tmp_path / "run", "loss.epsilon=0", timeout=120)
+    assert_one_line_error(proc.returncode, proc.stderr, "loss.epsilon: must be > 0, got 0",
+                          tmp_path / "run")

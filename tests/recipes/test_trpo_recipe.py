@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from recipe_cli import assert_one_line_error, check_config_error, run_in_process
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "recipes" / "trpo" / "train.py"
@@ -66,39 +67,65 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
 @pytest.mark.parametrize(
     "override,message",
     [
-        ("foo=1", "Could not override 'foo'"),
-        ("optim.max_kl=0", "optim.max_kl: must be > 0"),
+        ("optim.max_kl=0", "optim.max_kl: must be > 0, got 0"),
         ("eval.policy=greedy", "eval.policy: one of ['mode', 'sample'], got 'greedy'"),
-        ("env.id=CartPol-v1", "env.id: unknown gymnasium environment 'CartPol-v1'"),
-        ("model.policy=gaussian", "model.policy: a gaussian policy cannot serve the discrete"),
-        ("loss.kl_direction=sideways", "loss.kl_direction: forward or reverse"),
+        ("env.id=CartPol-v1",
+         "env.id: unknown gymnasium environment 'CartPol-v1'; did you mean one of "
+         "['CartPole-v0', 'CartPole-v1', 'phys2d/CartPole-v0', 'phys2d/CartPole-v1']?"),
+        ("loss.kl_direction=sideways", "loss.kl_direction: forward or reverse, got 'sideways'"),
         ("env.grayscale=color",
          "env.grayscale must be one of ['emulator', 'transform'], got 'color'"),
-        ("collector.frames_per_batch=1001", "collector.frames_per_batch: must be a positive"),
-        ("checkpoint.resume=/nonexistent/ckpt.pt", "checkpoint.resume: no such file"),
+        ("collector.frames_per_batch=1001",
+         "collector.frames_per_batch: must be a positive multiple of env.num_envs=8, got 1001"),
+        ("checkpoint.resume=/nonexistent/ckpt.pt",
+         "checkpoint.resume: no such file or folder '/nonexistent/ckpt.pt'"),
+        ("seed=abc", "seed: must be an integer, got 'abc'"),
+        ("sampling=tree", "sampling: single_path or vine, got 'tree'"),
+        ("collector.backend=mpi", "collector.backend: local or ray, got 'mpi'"),
+        ("loss.gamma=0", "loss.gamma: must be in (0, 1], got 0"),
     ],
 )
-def test_bad_settings_stop_with_one_line_and_no_run_folder(tmp_path, override, message):
-    proc = run(tmp_path / "run", "collector.total_frames=2048", override, timeout=120)
-    assert proc.returncode == 2
-    lines = [line for line in proc.stderr.splitlines() if line.strip()]
-    assert lines and lines[-1].startswith("error: ") and message in lines[-1], proc.stderr
-    assert "Traceback" not in proc.stderr
-    assert not (tmp_path / "run").exists()
+def test_check_config_names_the_bad_setting(override, message):
+    assert check_config_error("trpo", override) == message
+
+
+@pytest.mark.parametrize(
+    "override,message",
+    [
+        ("foo=1", "Could not override 'foo'. To append to your config use +foo=1"),
+        ("model.policy=gaussian",
+         "model.policy: a gaussian policy cannot serve the discrete action spec OneHot(n=2) "
+         "(env.id=CartPole-v1)"),
+    ],
+)
+def test_errors_found_while_composing_or_building_stop_with_one_line(tmp_path, override,
+                                                                     message):
+    code, stderr = run_in_process("trpo", tmp_path / "run", override)
+    assert_one_line_error(code, stderr, message, tmp_path / "run")
 
 
 def test_corrupt_checkpoint_is_refused(tmp_path):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
-    proc = run(tmp_path / "run", "collector.total_frames=2048", f"checkpoint.resume={bad}")
-    assert proc.returncode == 2 and "is not a readable checkpoint" in proc.stderr
+    code, stderr = run_in_process("trpo", tmp_path / "run", f"checkpoint.resume={bad}")
+    assert code == 2 and "is not a readable checkpoint" in stderr
+    assert len(stderr.strip().splitlines()) == 1
     assert not (tmp_path / "run").exists()
+
+
+def test_the_command_line_stops_a_bad_setting_with_one_line_status_2_and_no_run_folder(
+        tmp_path):
+    proc = run(tmp_path / "run", "optim.max_kl=0")
+    assert_one_line_error(proc.returncode, proc.stderr, "optim.max_kl: must be > 0, got 0",
+                          tmp_path / "run")
+    assert proc.stdout == ""
 
 
 def _csv(path: Path) -> list[float]:
     return [float(line.split(",")[1]) for line in path.read_text().splitlines() if line]
 
 
+@pytest.mark.slow
 def test_pendulum_gaussian_policy_improves(tmp_path):
     proc = run(tmp_path / "run", "--config-name", "config_pendulum",
                "collector.total_frames=30720", "eval.interval_frames=10240", small=False)
@@ -111,6 +138,7 @@ def test_pendulum_gaussian_policy_improves(tmp_path):
     assert all(k <= 0.02 * (1 + 1e-6) for k, a in zip(kls, accepted, strict=True) if a)
 
 
+@pytest.mark.slow
 def test_atari_config_builds_the_seed_policy_and_steps(tmp_path):
     proc = run(tmp_path / "run", "--config-name", "config_atari", "collector.total_frames=1024",
                "collector.frames_per_batch=512", "env.num_envs=4", "eval.episodes=1",
@@ -127,6 +155,7 @@ def test_atari_config_builds_the_seed_policy_and_steps(tmp_path):
     assert all(k <= 0.01 * (1 + 1e-6) for k in _csv(scalars / "kl.csv"))
 
 
+@pytest.mark.slow
 def test_vine_sampling_learns_cartpole(tmp_path):
     proc = run(tmp_path / "run", "sampling=vine", "collector.total_frames=15000",
                "eval.interval_frames=5000", "vine.n_states=64", "vine.rollout_length=30")
@@ -136,6 +165,7 @@ def test_vine_sampling_learns_cartpole(tmp_path):
     assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 100
 
 
+@pytest.mark.slow
 def test_ray_backend_collects_with_two_workers_and_learns(tmp_path):
     proc = run(tmp_path / "run", "collector.backend=ray", "collector.num_collectors=2",
                "env.num_envs=4", "collector.total_frames=8192", timeout=300)
@@ -145,6 +175,7 @@ def test_ray_backend_collects_with_two_workers_and_learns(tmp_path):
     assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 100
 
 
+@pytest.mark.slow
 def test_kl_direction_script_compares_both_directions(tmp_path):
     out = tmp_path / "kl"
     proc = subprocess.run(
@@ -170,6 +201,7 @@ def test_kl_direction_script_compares_both_directions(tmp_path):
     assert (out / "re" / "kl_direction.png").exists()
 
 
+@pytest.mark.slow
 def test_tensorboard_logger_records_every_evaluation(tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
@@ -186,6 +218,7 @@ def test_tensorboard_logger_records_every_evaluation(tmp_path):
     assert "train/kl" in accumulator.Tags()["scalars"]
 
 
+@pytest.mark.slow
 def test_vine_on_breakout_takes_a_step_with_the_seed_policy(tmp_path):
     proc = run(tmp_path / "run", "--config-name", "config_atari", "sampling=vine",
                "vine.n_states=2", "vine.rollout_length=3", "vine.stride=2",

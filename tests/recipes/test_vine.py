@@ -13,6 +13,8 @@ from torchrl_mirror.envs import VineSampler
 from torchrl_mirror.envs.vine import _Snapshot
 from torchrl_mirror.models import make_actor
 
+pytestmark = pytest.mark.slow  # vine sampling: slow tier
+
 
 def test_one_step_branches_give_the_reward_and_zero_mean_advantages():
     torch.manual_seed(0)

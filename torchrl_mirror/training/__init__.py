@@ -13,7 +13,7 @@ from torchrl_mirror.training.checks import (
     env_options,
     resolve_device,
 )
-from torchrl_mirror.training.cli import ConfigError, check, run_recipe
+from torchrl_mirror.training.cli import ConfigError, check, compose_config, run_recipe
 from torchrl_mirror.training.critic import fit_critic
 from torchrl_mirror.training.evaluation import (
     EVAL_POLICIES,
@@ -30,6 +30,7 @@ from torchrl_mirror.training.workers import WorkerControl, WorkerError, WorkerPo
 __all__ = [
     "ConfigError",
     "check",
+    "compose_config",
     "run_recipe",
     "RunFolder",
     "save_checkpoint",

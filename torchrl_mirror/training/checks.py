@@ -26,11 +26,13 @@ def resolve_device(name: str) -> torch.device:
 
 
 def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batch") -> None:
-    """Check ``device``, ``threads``, ``env``, the frame budget, ``eval``, ``logger`` and
+    """Check ``device``, ``seed``, ``threads``, ``env``, the frame budget, ``eval``, ``logger`` and
     ``checkpoint``; ``batch_key`` names the per-iteration frame count (or ``None``)."""
     check(cfg.device in ("auto", "cpu", "cuda"), "device",
           f"auto, cpu or cuda, got {cfg.device!r}")
     check(cfg.device != "cuda" or torch.cuda.is_available(), "device", "cuda is not available")
+    check(isinstance(cfg.seed, int) and not isinstance(cfg.seed, bool), "seed",
+          f"must be an integer, got {cfg.seed!r}")
     check(isinstance(cfg.threads, int) and cfg.threads >= 1, "threads", "must be an integer ≥ 1")
     try:
         check_env_id(cfg.env.id)

@@ -26,7 +26,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from torchrl_mirror.training.run_folder import RunFolder
 
-__all__ = ["ConfigError", "check", "run_recipe"]
+__all__ = ["ConfigError", "check", "compose_config", "run_recipe"]
 
 
 class ConfigError(ValueError):
@@ -62,6 +62,39 @@ def _one_line(err: BaseException) -> str:
     return " ".join(line.strip() for line in text if line.strip())[:500] or type(err).__name__
 
 
+def compose_config(
+    config_dir: str | Path, config_name: str, overrides: Sequence[str] = ()
+) -> tuple[DictConfig, str | None]:
+    """A recipe's config as ``run_recipe`` sees it: ``config_dir/<config_name>.yaml`` with
+    Hydra's ``overrides``, in struct mode (a misspelt key is an error), without the
+    ``hydra`` node. Returns the config and ``hydra.run.dir`` if it was set (else ``None``).
+
+    Raises ``ConfigError`` for a missing config file, and Hydra's or OmegaConf's own
+    exception for an override it cannot apply.
+
+    Example:
+        >>> from pathlib import Path
+        >>> import torchrl_mirror
+        >>> recipes = Path(torchrl_mirror.__file__).parents[1] / "recipes"
+        >>> cfg, run_dir = compose_config(recipes / "trpo", "config", ["optim.max_kl=0.02"])
+        >>> cfg.optim.max_kl, run_dir
+        (0.02, None)
+    """
+    config_dir = Path(config_dir).resolve()
+    name = config_name.removesuffix(".yaml")
+    if not (config_dir / f"{name}.yaml").exists():
+        raise ConfigError(f"--config-name: no {name}.yaml in {config_dir.name}/")
+    with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
+        with_hydra = compose(config_name=name, overrides=list(overrides),
+                             return_hydra_config=True)
+    run_dir = OmegaConf.to_container(with_hydra.hydra.run, resolve=False).get("dir")
+    cfg = OmegaConf.masked_copy(with_hydra, [k for k in with_hydra if k != "hydra"])
+    OmegaConf.set_struct(cfg, True)
+    if not run_dir or "${" in str(run_dir):  # Hydra's default: ours is per recipe
+        run_dir = None
+    return cfg, run_dir
+
+
 def run_recipe(
     config_dir: str | Path,
     default_config: str,
@@ -75,19 +108,9 @@ def run_recipe(
     run = None
     try:
         name, overrides = _parse(argv, default_config)
-        config_dir = str(Path(config_dir).resolve())
-        if not (Path(config_dir) / f"{name}.yaml").exists():
-            raise ConfigError(f"--config-name: no {name}.yaml in {Path(config_dir).name}/")
-        with initialize_config_dir(config_dir=config_dir, version_base="1.3"):
-            cfg = compose(config_name=name, overrides=overrides, return_hydra_config=True)
-        run_dir = OmegaConf.to_container(cfg.hydra.run, resolve=False).get("dir")
-        with_hydra = cfg
-        cfg = OmegaConf.masked_copy(with_hydra, [k for k in with_hydra if k != "hydra"])
-        OmegaConf.set_struct(cfg, True)
+        cfg, run_dir = compose_config(config_dir, name, overrides)
         check_config(cfg)
-        if not run_dir or "${" in str(run_dir):  # Hydra's default: ours is per recipe
-            run_dir = RunFolder.default_path(recipe_name)
-        run = RunFolder.create(run_dir, cfg)
+        run = RunFolder.create(run_dir or RunFolder.default_path(recipe_name), cfg)
         return train(cfg, run)
     except (ConfigError, HydraException, OmegaConfBaseException) as err:
         if run is not None and not run.has_results():
