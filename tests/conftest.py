@@ -7,6 +7,13 @@ import torch
 
 from torchrl_mirror.exact import FiniteMDP
 
+# One intra-op thread in the test process, as the recipes run (threads: 1). With torch's
+# default of one thread per core, a test that shares the 2 cores with a recipe subprocess
+# or another job spends its time waiting on its own threads: the dual-averaging
+# convergence test took 10 s on 1 thread and 28 s on 2 beside one busy process, and
+# 167 s in a loaded slow-tier run.
+torch.set_num_threads(1)
+
 # 20 Garnets: |X| from 2 to 40, |A| from 2 to 5, branching from 1 to 4.
 GARNET_SPECS = [
     (2 + (7 * i) % 39, 2 + i % 4, 1 + i % 4, 1000 + i) for i in range(20)

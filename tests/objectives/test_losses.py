@@ -6,7 +6,7 @@ import math
 
 import pytest
 import torch
-from helpers import random_logits, stationary_batch, tabular_actor
+from helpers import policy_of, random_logits, stationary_batch, tabular_actor
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from tensordict import TensorDict
@@ -229,10 +229,24 @@ def _finite_env_and_actor():
     return mdp, env, actor, critic
 
 
+def _total_loss(loss, batch) -> float:
+    with torch.no_grad():
+        out = loss(batch.clone())
+    return sum(v.item() for k, v in out.items() if k.startswith("loss_"))
+
+
+def _exact_mean_entropy(actor, mdp) -> float:
+    pi = policy_of(actor, mdp.n_states)
+    return -(pi * pi.log()).sum(-1).mean().item()
+
+
 @pytest.mark.parametrize(
     "name", ["entropy", "divergence", "shannon", "surrogate", "critic", "reps"]
 )
 def test_each_loss_trains_inside_torchrl_trainer(name):
+    """Eight SGD steps of the Trainer lower the loss on a held-out batch from the starting
+    policy, and move what the loss is for: the exact ρ (surrogate), the exact policy
+    entropy (R_C). D_C at the behaviour is at its minimum and leaves the policy alone."""
     mdp, env, actor, critic = _finite_env_and_actor()
     loss = {
         "entropy": lambda: ConditionalEntropyLoss(actor, coeff=0.1),
@@ -242,9 +256,14 @@ def test_each_loss_trains_inside_torchrl_trainer(name):
         "critic": lambda: CriticLoss(critic),
         "reps": lambda: REPSDualLoss(critic, epsilon=0.5),
     }[name]()
+    held_out = stationary_batch(mdp, actor, 512, seed=99)
     if name in ("surrogate", "critic"):
         loss.make_value_estimator(gamma=0.9, lmbda=0.95)
+        with torch.no_grad():  # advantages and targets of the starting critic, kept fixed
+            loss.value_estimator(held_out)
     before = [p.detach().clone() for p in loss.parameters()]
+    loss_before, rho_before = _total_loss(loss, held_out), mdp.evaluate(policy_of(actor, 6)).rho
+    entropy_before = _exact_mean_entropy(actor, mdp)
     collector = Collector(
         env, actor, frames_per_batch=64, total_frames=256, auto_register_policy_transforms=False
     )
@@ -260,12 +279,14 @@ def test_each_loss_trains_inside_torchrl_trainer(name):
     trainer.train()
     change = max((a - b).abs().max().item() for a, b in zip(before, loss.parameters(),
                                                               strict=True))
-    # D_C between the policy and the behaviour that just collected the batch is at its
-    # minimum (0, zero gradient): alone it must leave the policy where it is.
     if name == "divergence":
         assert change < 1e-5
-    else:
-        assert change > 1e-4
+        return
+    assert _total_loss(loss, held_out) < loss_before
+    if name == "surrogate":
+        assert mdp.evaluate(policy_of(actor, 6)).rho > rho_before
+    if name == "entropy":
+        assert _exact_mean_entropy(actor, mdp) > entropy_before
 
 
 def test_divergence_penalty_sums_with_clip_ppo_without_key_clashes():

@@ -64,14 +64,15 @@ def test_trpo_in_a_trainer_improves_the_exact_average_reward(direction):
     assert stepper.state_dict()["policy"]["iteration"] == 40
 
 
-def test_a3c_stepper_runs_and_improves():
+def test_a3c_in_a_trainer_improves_the_exact_average_reward():
     def make(actor, critic, surrogate):
         da = DualAveraging(surrogate, ConditionalEntropyLoss(actor, coeff=0.01), mode="a3c",
                            lr=0.05)
         return DualAveragingStepper(da, **_critic(critic))
 
-    _, before, after, stepper = _run(make)
-    assert after > before
+    mdp, before, after, stepper = _run(make)
+    rho_star = mdp.solve().rho.item()
+    assert after - before > 0.5 * (rho_star - before)  # closes over half the gap (seed 0: 87%)
     assert stepper.state_dict()["policy"]["iteration"] == 40
 
 

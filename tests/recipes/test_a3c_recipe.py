@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from recipe_cli import assert_one_line_error, check_config_error
+from recipe_cli import assert_one_line_error, check_config_error, compose
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "recipes" / "a3c" / "train.py"
@@ -152,7 +152,11 @@ def test_ray_backend_with_two_workers(tmp_path):
                timeout=400)
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = summary_of(tmp_path / "run")
-    assert summary["backend"] == "ray" and summary["frames"] >= 2000 and summary["updates"] > 10
+    assert summary["backend"] == "ray" and summary["frames"] == 2000
+    cfg = compose("a3c")
+    batch = cfg.collector.t_max * cfg.env.num_envs
+    assert summary["updates"] == 2000 // batch  # one update per t_max × num_envs frames
+    assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 30  # seed 0: 10 → 99
 
 
 @pytest.mark.parametrize(
@@ -185,6 +189,14 @@ def test_atari_config_runs_the_seed_pixel_policy(tmp_path):
     proc = run(tmp_path / "run", "--config-name", "config_atari", "collector.total_frames=200",
                "workers=1", "eval.episodes=1", "eval.max_steps=50", timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    ckpt = sorted((tmp_path / "run" / "checkpoints").glob("*.pt"))[-1]
-    actor = torch.load(ckpt, weights_only=False)["actor"]
+    summary = summary_of(tmp_path / "run")
+    ckpt = torch.load(sorted((tmp_path / "run" / "checkpoints").glob("*.pt"))[-1],
+                      weights_only=False)
+    actor = ckpt["actor"]
     assert sum(v.numel() for v in actor.values()) == 4096 * 64 + 64 + 64 * 4 + 4  # 262,468
+    t_max, num_envs = ckpt["config"]["collector"]["t_max"], ckpt["config"]["env"]["num_envs"]
+    assert summary["updates_per_worker"] == [summary["frames"] // (t_max * num_envs)]
+    # every parameter of the pixel policy got gradients into the shared RMSProp statistics
+    moments = ckpt["actor_optimizer"]["state"]
+    assert len(moments) == len(actor)
+    assert all(m["square_avg"].abs().sum() > 0 for m in moments.values())

@@ -30,6 +30,9 @@ def test_one_step_branches_give_the_reward_and_zero_mean_advantages():
 
 @pytest.mark.parametrize("env_id", ["CartPole-v1", "ALE/Breakout-v5"])
 def test_snapshots_restore_the_simulator_exactly(env_id):
+    """Two branches from one snapshot under the same actions replay identically, and a
+    branch under other actions diverges (CartPole at once; on Breakout the paddle moves
+    right instead of left, so the frames part within the sequence)."""
     import ale_py
 
     gym.register_envs(ale_py)
@@ -38,17 +41,22 @@ def test_snapshots_restore_the_simulator_exactly(env_id):
     for _ in range(5):
         env.step(1)
     snapshot = _Snapshot(env)
-    actions = [1, 0, 1, 1, 0, 1, 0, 0] if "CartPole" in env_id else [1, 2, 3, 2, 1, 0, 3, 3]
-    first = [snapshot.restore().step(a)[0] for a in actions[:1]]
-    runs = []
-    for _ in range(2):
+    if "CartPole" in env_id:
+        actions, others = [1, 0, 1, 1, 0, 1, 0, 0], [0, 0, 1, 1, 0, 1, 0, 0]
+    else:  # FIRE, then RIGHT, or FIRE, then LEFT
+        actions, others = [1, 2, 2, 2, 2, 2, 2, 2], [1, 3, 3, 3, 3, 3, 3, 3]
+
+    def replay(sequence):
         branch = snapshot.restore()
-        runs.append([np.asarray(branch.step(a)[0]).copy() for a in actions])
-    assert all(np.array_equal(x, y) for x, y in zip(runs[0], runs[1], strict=True))
-    assert np.array_equal(first[0], runs[0][0])
-    other = snapshot.restore()
-    moved = np.asarray(other.step(actions[0] ^ 1 if "CartPole" in env_id else 0)[0])
-    assert not np.array_equal(moved, runs[0][0]) or "ALE" in env_id
+        return [np.asarray(branch.step(a)[0]).copy() for a in sequence]
+
+    first, second, other = replay(actions), replay(actions), replay(others)
+    assert all(np.array_equal(x, y) for x, y in zip(first, second, strict=True))
+    assert not np.array_equal(first[-1], other[-1])
+    if "CartPole" in env_id:
+        assert not np.array_equal(first[0], other[0])  # the first action already differs
+    else:
+        assert np.array_equal(first[0], other[0])  # the same FIRE, the same frame
 
 
 def test_vine_rejects_what_it_cannot_do():
