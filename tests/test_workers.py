@@ -24,6 +24,15 @@ def _raise_at_rank_one(rank, control, counter):
         time.sleep(0.01)
 
 
+def wait_until(condition, pool: WorkerPool, seconds: float = 60) -> None:
+    """Poll ``condition`` (re-raising a worker's failure) until it holds; fail after
+    ``seconds`` instead of hanging."""
+    deadline = time.monotonic() + seconds
+    while not condition():
+        assert time.monotonic() < deadline, f"not reached within {seconds} s"
+        pool.raise_if_failed(timeout=0.1)
+
+
 def _one_rmsprop_step(rank, control, model, optimizer):
     model.weight.grad = torch.ones_like(model.weight)
     optimizer.step()
@@ -48,8 +57,7 @@ def test_paused_workers_do_not_advance():
     pool = WorkerPool(_raise_at_rank_one, 1, args=(counter,))  # rank 0 never raises
     pool.start()
     try:
-        while counter.value < 5:
-            pool.raise_if_failed(timeout=0.1)
+        wait_until(lambda: counter.value >= 5, pool)
         with pool.paused():
             frozen = counter.value
             time.sleep(0.3)
@@ -69,8 +77,10 @@ def test_shared_rmsprop_statistics_written_by_a_worker_are_seen_by_the_parent():
     assert torch.equal(state["square_avg"], torch.zeros(1, 2))
     pool = WorkerPool(_one_rmsprop_step, 1, args=(model, optimizer))
     pool.start()
-    while not pool.all_finished():
-        pool.raise_if_failed(timeout=0.2)
+    try:
+        wait_until(pool.all_finished, pool)
+    finally:
+        pool.stop(timeout=5)
     pool.raise_if_failed()
     assert torch.allclose(state["square_avg"], torch.full((1, 2), 0.01))  # (1 − α) · 1²
     assert not torch.equal(model.weight.detach(), before)  # the shared parameters moved

@@ -236,7 +236,10 @@ def test_closed_form_mode_approaches_the_exact_reps_step():
     )
     md = MirrorDescent(SurrogateLoss(actor), mode="closed_form", dual=dual, fit_steps=800,
                        fit_lr=0.05)
-    info = md.step(stationary_batch(mdp, actor, 200_000, 0))
+    # Sized to what it proves: the TV left is the sample step's large-sample bias
+    # (docs/losses/reps_dual.md), not noise: 0.012-0.015 over seeds 0-2 at 50,000 samples,
+    # 0.010-0.017 at 200,000, against 0.205 for the old policy.
+    info = md.step(stationary_batch(mdp, actor, 50_000, 0))
     assert tv(policy_of(actor, 6), target) < 0.02 < tv(pi_old, target)
     assert 0 < info["ess"] <= 1 and info["kl"] > 0
 

@@ -60,9 +60,12 @@ def test_state_action_mean_reps_step_approaches_the_exact_step_on_river_swim():
 @pytest.mark.slow
 def test_sampled_next_value_is_biased_under_stochastic_transitions():
     """The documented Jensen bias: with one sampled s' per sample the large-batch REPS step
-    stays far from the exact one on RiverSwim (state 3's right swim is undervalued)."""
+    stays far from the exact one on RiverSwim (state 3's right swim is undervalued).
+
+    Sized to what it proves: at 16,384 samples the TV is 0.19-0.23 over seeds 0-3 (0.19-0.21
+    at 32,768), a seed-to-seed spread of 0.02 against a margin of 0.09 over the bound."""
     mdp = FiniteMDP.river_swim(6)
-    new, exact, _ = reps_step(mdp, RIVER_POLICY, 131_072, next_value="sample")
+    new, exact, _ = reps_step(mdp, RIVER_POLICY, 16_384, next_value="sample")
     assert tv(new, exact) > 0.1
 
 

@@ -50,7 +50,11 @@ def start_long_run(run_dir: Path) -> tuple[subprocess.Popen, list[int]]:
                             preexec_fn=default_sigint)
     deadline = time.monotonic() + 180
     while not list((run_dir / "checkpoints").glob("frames_*.pt")):
-        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1]
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()  # never left running behind a failed test
+            stderr = proc.communicate()[1]
+            pytest.fail(f"no first checkpoint within 180 s (status {proc.returncode}): "
+                        f"{stderr[-2000:]}")
         time.sleep(0.2)
     pids = json.loads((run_dir / "workers.json").read_text())["pids"]
     assert proc.poll() is None
