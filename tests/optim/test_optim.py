@@ -284,3 +284,61 @@ def test_dual_averaging_with_plain_advantages_settles_on_a_biased_point():
         pi = policy_of(actor, 6)
         da.step(exact_advantage_batch(mdp, actor, 1000, k, mdp.evaluate(pi).advantage))
     assert tv(policy_of(actor, 6), target) > 5e-3
+
+
+class _OneHotFeatures(torch.nn.Module):
+    """V(x) = w · onehot(x): the dual's tabular value features."""
+
+    out_features = 6
+
+    def forward(self, x):
+        return x
+
+
+def _finite_update(kind: str):
+    """(actor, the update object, the other modules it reads, a batch maker) on a Garnet."""
+    mdp = FiniteMDP.garnet(6, 3, branching=2, seed=3)
+    actor = tabular_actor(random_logits(mdp, 0))
+    surrogate, extra = SurrogateLoss(actor), []
+    if kind == "closed_form":
+        dual = REPSDualLoss(linear_value_network(_OneHotFeatures()), epsilon=0.5)
+        update = MirrorDescent(surrogate, mode="closed_form", dual=dual, fit_steps=20,
+                               fit_lr=0.05, dual_iterations=20)
+        extra = [dual]
+    elif kind == "dual_averaging_a3c":
+        update = DualAveraging(surrogate, ConditionalEntropyLoss(actor, coeff=0.01),
+                               mode="a3c", lr=0.05)
+    else:  # dual_averaging_fix
+        update = DualAveraging(surrogate, ConditionalEntropyLoss(actor), mode="fix",
+                               schedule=StepSizeSchedule("constant", 2.0), inner_steps=5,
+                               optimizer=torch.optim.Adam(actor.parameters(), lr=0.05))
+
+    def batch(seed):
+        b = stationary_batch(mdp, actor, 256, seed)
+        table = mdp.evaluate(policy_of(actor, 6)).advantage
+        b["advantage"] = table[b["state"], b["action"].argmax(-1)].float().unsqueeze(-1)
+        b["advantage_per_action"] = table[b["state"]].float()
+        return b
+
+    return actor, update, extra, batch
+
+
+@pytest.mark.parametrize("kind", ["closed_form", "dual_averaging_a3c", "dual_averaging_fix"])
+def test_the_other_updates_round_trip_their_state_to_the_same_next_step(kind):
+    actor, update, extra, batch = _finite_update(kind)
+    start = [p.detach().clone() for p in actor.parameters()]
+    update.step(batch(0))
+    update.step(batch(1))
+    saved = update.state_dict()
+    saved_modules = [{k: v.clone() for k, v in m.state_dict().items()} for m in [actor, *extra]]
+    update.step(batch(2))
+    after = [p.detach().clone() for p in actor.parameters()]
+    assert any(not torch.equal(a, b) for a, b in zip(after, start, strict=True))  # it moved
+
+    actor2, update2, extra2, batch2 = _finite_update(kind)
+    for module, state in zip([actor2, *extra2], saved_modules, strict=True):
+        module.load_state_dict(state)
+    update2.load_state_dict(saved)
+    assert update2.iteration == 2
+    update2.step(batch2(2))
+    assert all(torch.equal(a, b) for a, b in zip(after, actor2.parameters(), strict=True))
