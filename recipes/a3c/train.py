@@ -57,6 +57,7 @@ from torchrl_mirror.training import (
     Tracker,
     WorkerError,
     WorkerPool,
+    changed_settings,
     check,
     check_common,
     check_same_env,
@@ -64,6 +65,7 @@ from torchrl_mirror.training import (
     env_options,
     load_checkpoint,
     make_evaluator,
+    make_ray_collector,
     parameter_checksum,
     run_recipe,
     save_checkpoint,
@@ -133,15 +135,13 @@ class Learner:
         self.returns = GAE(gamma=cfg.loss.gamma, lmbda=lmbda, value_network=critic)
         self.critic, self.critic_loss, self.critic_optim = critic, CriticLoss(critic), critic_optim
 
-    def update(self, batch, global_step: int | None = None) -> dict:
-        """One update from a rollout. ``global_step`` is the dual-averaging k shared by
-        all workers (the schedule's η_k); ``None`` keeps this learner's own count."""
+    def update(self, batch, step: int) -> dict:
+        """One update from a rollout. ``step`` is the dual-averaging k of this update,
+        counted over all workers (the schedule's η_k)."""
         da = self.dual_averaging
-        if global_step is not None:
-            da.iteration = global_step
         soft = self.cfg.variant == "dual_averaging" and self.cfg.dual_averaging.soft_returns
-        if soft:  # the regularized reward r − α log π(a|s), α = 1/η_k of the next step
-            alpha = 1.0 / da.schedule(da.iteration + 1)
+        if soft:  # the regularized reward r − α log π(a|s), α = 1/η_k of this step
+            alpha = 1.0 / da.schedule(step)
             reward = batch["next", "reward"]
             log_prob = batch["action_log_prob"].reshape(reward.shape)
             batch["next", "reward"] = reward - alpha * log_prob
@@ -153,7 +153,7 @@ class Learner:
                 # adds α∇H(π(·|s_t)) = E_a[∇log π · (−α log π)]. Adding α log π(a_t|s_t)
                 # back leaves the future states' entropy only.
                 batch["advantage"] = batch["advantage"] + alpha * log_prob
-        info = da.step(batch)
+        info = da.step(batch, step=step)
         loss = self.critic_loss(batch)["loss_critic"]
         self.critic_optim.zero_grad()
         loss.backward()
@@ -199,7 +199,7 @@ def worker(rank, control, cfg_dict, actor, critic, actor_optim, critic_optim,
     for batch in collector:
         if counters.total_frames() >= cfg.collector.total_frames:
             break
-        info = learner.update(batch, global_step=counters.total_updates())
+        info = learner.update(batch, step=counters.total_updates() + 1)
         counters.frames[rank] += batch.numel()
         counters.updates[rank] += 1
         counters.entropy_coeff[rank] = info["entropy_coeff"]
@@ -254,6 +254,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     if cfg.checkpoint.resume is not None:
         state = load_checkpoint(cfg.checkpoint.resume)
         check_same_env(state, cfg)
+        changed_settings(state, cfg)  # one line each; this run's settings are the ones used
         with torch.no_grad():
             for module, key in ((actor, "actor"), (critic, "critic")):
                 for p, v in zip(module.state_dict().values(), state[key].values(),
@@ -338,20 +339,15 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
     """TorchRL's Ray collector (asynchronous: each batch from the weights a worker had)
     feeding one learner, which pushes its weights back after every update. A failing
     collector or Ctrl-C ends the run with a checkpoint, as with the Hogwild workers."""
-    import ray
-
-    if not ray.is_initialized():
-        ray.init(log_to_driver=False, include_dashboard=False)
-    collector = Collector(
-        partial(make_env, cfg.env.id, cfg.env.num_envs, **env_options(cfg)),
-        actor, backend="ray",
+    collector = make_ray_collector(
+        partial(make_env, cfg.env.id, cfg.env.num_envs, **env_options(cfg)), actor,
         num_collectors=cfg.workers, sync=False,
         frames_per_batch=cfg.collector.t_max * cfg.env.num_envs,
         total_frames=cfg.collector.total_frames - start_frames,
+        seed=cfg.seed + start_frames,  # workers seeded apart (A3C runs on the CPU)
     )
-    collector.set_seed(cfg.seed + start_frames)  # distinct seeds per remote collector
     learner = Learner(cfg, actor, critic, actor_optim, critic_optim)
-    learner.dual_averaging.iteration = start_updates
+    updates = start_updates  # k of the dual averaging, on from the checkpoint's
     tracker = Tracker(run, algorithm=f"a3c ({cfg.variant}, ray)", env_id=cfg.env.id,
                       total_frames=cfg.collector.total_frames, evaluate=evaluate,
                       eval_interval=cfg.eval.interval_frames,
@@ -359,14 +355,15 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
 
     def checkpoint() -> Path:
         return save_state(run, cfg, tracker.frames, tracker.curve,
-                          [learner.dual_averaging.iteration], actor, critic, actor_optim,
+                          [updates], actor, critic, actor_optim,
                           critic_optim)
 
     tracker.start()
     last_checkpoint = start_frames
     try:
         for batch in collector:
-            learner.update(batch)
+            updates += 1
+            learner.update(batch, step=updates)
             collector.update_policy_weights_()
             tracker.update(batch.numel())
             interval = cfg.checkpoint.interval_frames
@@ -381,7 +378,7 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
     collector.shutdown()
     summary = tracker.finish(title=f"A3C ({cfg.variant}, Ray, {cfg.workers} workers) on "
                                    f"{cfg.env.id}", workers=cfg.workers, backend="ray",
-                             updates=learner.dual_averaging.iteration,
+                             updates=updates,
                              resumed_from=resumed_from)
     checkpoint()
     return summary

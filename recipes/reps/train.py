@@ -41,11 +41,12 @@ from torchrl_mirror.objectives import (
     SurrogateLoss,
     linear_value_network,
 )
-from torchrl_mirror.optim import MirrorDescent
+from torchrl_mirror.optim import MirrorDescent, load_optimizer_state
 from torchrl_mirror.training import (
     EvalCurve,
     RunFolder,
     Tracker,
+    changed_settings,
     check,
     check_common,
     check_same_env,
@@ -152,15 +153,14 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     if cfg.checkpoint.resume is not None:
         state = load_checkpoint(cfg.checkpoint.resume)
         check_same_env(state, cfg)
+        changed_settings(state, cfg)  # one line each; this run's settings are the ones used
         actor.load_state_dict(state["actor"])
-        dual.load_state_dict(state["dual"])
+        dual.load_state_dict(state["dual"])  # V's weights and η_P; ε is a setting:
+        dual.epsilon.fill_(cfg.loss.epsilon)  # this run's, not the checkpoint's buffer
         if advantage_form:
             value.load_state_dict(state["critic"])
-            critic_optim.load_state_dict(state["critic_optimizer"])
-        dual.epsilon.fill_(cfg.loss.epsilon)  # this run's settings, not the checkpoint's
-        settings = reps.config
+            load_optimizer_state(critic_optim, state["critic_optimizer"])
         reps.load_state_dict(state["mirror_descent"])
-        reps.config = settings
         frames, iteration = state["frames"], state["iteration"]
         curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
         diagnostics = state["diagnostics"]

@@ -31,11 +31,12 @@ from torchrl.objectives.value import GAE
 from torchrl_mirror.envs import VineSampler, make_env
 from torchrl_mirror.models import ACTIVATIONS, make_critic
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, SurrogateLoss
-from torchrl_mirror.optim import MirrorDescent
+from torchrl_mirror.optim import MirrorDescent, load_optimizer_state
 from torchrl_mirror.training import (
     EvalCurve,
     RunFolder,
     Tracker,
+    changed_settings,
     check,
     check_common,
     check_same_env,
@@ -44,6 +45,7 @@ from torchrl_mirror.training import (
     fit_critic,
     load_checkpoint,
     make_evaluator,
+    make_ray_collector,
     parameter_checksum,
     resolve_device,
     run_recipe,
@@ -119,9 +121,10 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     if cfg.checkpoint.resume is not None:
         state = load_checkpoint(cfg.checkpoint.resume)
         check_same_env(state, cfg)
+        changed_settings(state, cfg)  # one line each; this run's settings are the ones used
         actor.load_state_dict(state["actor"])
         critic.load_state_dict(state["critic"])
-        critic_optim.load_state_dict(state["critic_optimizer"])
+        load_optimizer_state(critic_optim, state["critic_optimizer"])
         trpo.load_state_dict(state["mirror_descent"])
         frames, iteration = state["frames"], state["iteration"]
         curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
@@ -147,7 +150,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     if cfg.sampling == "vine":
         vine = VineSampler(cfg.env.id, actor, n_states=cfg.vine.n_states,
                            rollout_length=cfg.vine.rollout_length, stride=cfg.vine.stride,
-                           gamma=cfg.loss.gamma, seed=cfg.seed,
+                           gamma=cfg.loss.gamma, seed=cfg.seed, device=device,
                            **env_options(cfg))
 
         def vine_batches():
@@ -159,16 +162,12 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     elif cfg.collector.backend == "ray":
         # TorchRL's own distributed collector: sync=True, so every batch comes from the
         # weights of the last step (on-policy); the workers' logs stay out of the way.
-        import ray
-
-        if not ray.is_initialized():
-            ray.init(log_to_driver=False, include_dashboard=False)
-        collector = Collector(
-            partial(make_env, cfg.env.id, cfg.env.num_envs, cfg.seed,
-                    **env_options(cfg)), actor,
-            backend="ray", num_collectors=cfg.collector.num_collectors, sync=True,
+        collector = make_ray_collector(
+            partial(make_env, cfg.env.id, cfg.env.num_envs, **env_options(cfg)), actor,
+            num_collectors=cfg.collector.num_collectors, sync=True,
             frames_per_batch=cfg.collector.frames_per_batch,
             total_frames=cfg.collector.total_frames - frames,
+            seed=cfg.seed + frames, device=device,  # workers seeded apart, resumes too
         )
         batches = iter(collector)
     else:

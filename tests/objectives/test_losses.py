@@ -379,3 +379,81 @@ def test_coefficients_are_schedulable_buffers():
     loss.coeff.fill_(3.0)
     assert torch.allclose(loss(batch)["loss_conditional_divergence"], 3 * a)
     assert "coeff" in dict(loss.named_buffers())
+
+
+# ----------------------------------------------------------------- TorchRL key contracts
+
+
+LOSSES = {
+    "entropy": lambda actor, critic: ConditionalEntropyLoss(actor, coeff=0.1),
+    "divergence": lambda actor, critic: ConditionalDivergenceLoss(actor),
+    "shannon": lambda actor, critic: ShannonEntropyLoss(actor, n_states=6),
+    "surrogate": lambda actor, critic: SurrogateLoss(actor, critic),
+    "surrogate_no_critic": lambda actor, critic: SurrogateLoss(actor),
+    "critic": lambda actor, critic: CriticLoss(critic),
+    "reps": lambda actor, critic: REPSDualLoss(critic, epsilon=0.5),
+}
+
+
+def _collected(actor, env, with_advantage: bool):
+    collector = Collector(env, actor, frames_per_batch=64, total_frames=64,
+                          auto_register_policy_transforms=False)
+    batch = next(iter(collector))
+    collector.shutdown()
+    if with_advantage:
+        batch["advantage"] = torch.randn(batch.shape + (1,))
+    return batch
+
+
+@pytest.mark.parametrize("name", list(LOSSES))
+def test_selecting_the_in_keys_of_a_collected_batch_gives_the_same_outputs(name):
+    mdp, env, actor, critic = _finite_env_and_actor()
+    loss = LOSSES[name](actor, critic)
+    if name in ("surrogate", "critic"):
+        loss.make_value_estimator(gamma=0.9, lmbda=0.95)
+    batch = _collected(actor, env, with_advantage=name == "surrogate_no_critic")
+    selected = batch.select(*loss.in_keys)  # strict: every declared key is in the batch
+    full, only = loss(batch.clone()), loss(selected)
+    assert set(only.keys()) == set(loss.out_keys)
+    for key in loss.out_keys:
+        torch.testing.assert_close(only[key], full[key], rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("name", list(LOSSES))
+def test_select_out_keys_keeps_only_the_chosen_outputs(name):
+    mdp, env, actor, critic = _finite_env_and_actor()
+    loss = LOSSES[name](actor, critic)
+    if name in ("surrogate", "critic"):
+        loss.make_value_estimator(gamma=0.9, lmbda=0.95)
+    batch = _collected(actor, env, with_advantage=name == "surrogate_no_critic")
+    every = list(loss.out_keys)
+    first_loss = next(k for k in every if k.startswith("loss_"))
+    loss.select_out_keys(first_loss)
+    assert loss.out_keys == [first_loss] and list(loss(batch.clone()).keys()) == [first_loss]
+    loss.reset_out_keys()
+    assert loss.out_keys == every and sorted(loss(batch.clone()).keys()) == sorted(every)
+    loss.out_keys = every[-1:]  # settable, as TorchRL's losses
+    assert loss.out_keys == every[-1:]
+
+
+def test_the_divergence_declares_the_behaviour_policys_distribution_parameters():
+    for distribution, params in [(D.Normal, ["loc", "scale"]), (TanhNormal, ["loc", "scale"])]:
+        loss = ConditionalDivergenceLoss(gaussian_actor(distribution))
+        assert loss.in_keys == ["observation", *params]
+    assert ConditionalDivergenceLoss(mlp_categorical_actor()).in_keys == ["observation",
+                                                                           "logits"]
+
+
+def test_the_surrogates_critic_is_a_registered_submodule():
+    mdp, env, actor, critic = _finite_env_and_actor()
+    batch = _collected(actor, env, with_advantage=False).apply(
+        lambda t: t.double() if t.is_floating_point() else t)
+    loss = SurrogateLoss(actor, critic)
+    assert any(k.startswith("critic_network.") for k in loss.state_dict())
+    assert {id(p) for p in critic.parameters()} <= {id(p) for p in loss.parameters()}
+    loss.to(torch.float64)
+    assert all(p.dtype == torch.float64 for p in critic.parameters())
+    # the surrogate's gradient never reaches the critic (V is read under no_grad)
+    loss.make_value_estimator(gamma=0.9, lmbda=0.95)
+    loss(batch)["loss_surrogate"].backward()
+    assert all(p.grad is None for p in critic.parameters())

@@ -79,3 +79,63 @@ def test_a3c_in_a_trainer_improves_the_exact_average_reward():
 def test_critic_arguments_come_together():
     with pytest.raises(ValueError, match="together"):
         MirrorDescentStepper(None, critic_loss=object())
+
+
+def _stepper_parts(seed=0):
+    """A tabular actor, a critic, TRPO's stepper with the user's GAE (γ 0.5, λ 0.9), and a
+    Trainer around it, on a Garnet."""
+    torch.manual_seed(seed)
+    mdp = FiniteMDP.garnet(8, 3, branching=2, seed=5)
+    env = FiniteMDPEnv(mdp, batch_size=[16], seed=seed)
+    actor = tabular_actor(torch.zeros(8, 3, dtype=torch.float64))
+    critic = ValueOperator(torch.nn.Linear(8, 1), in_keys=["observation"])
+    surrogate = SurrogateLoss(actor, critic, normalize_advantage=True)
+    surrogate.make_value_estimator(gamma=0.5, lmbda=0.9)
+    md = MirrorDescent(surrogate, ConditionalDivergenceLoss(actor), max_kl=0.02)
+    stepper = MirrorDescentStepper(md, **_critic(critic))
+    collector = Collector(env, actor, frames_per_batch=256, total_frames=10 * 256,
+                          auto_register_policy_transforms=False)
+    trainer = Trainer(collector=collector, total_frames=10 * 256, frame_skip=1,
+                      optim_steps_per_batch=1, loss_module=surrogate,
+                      optimization_stepper=stepper, progress_bar=False)
+    return actor, critic, surrogate, stepper, trainer, collector
+
+
+def test_the_stepper_estimates_once_per_batch_with_the_users_estimator():
+    from torchrl.objectives.value import GAE
+
+    actor, critic, surrogate, stepper, _, collector = _stepper_parts()
+    batch = next(iter(collector))
+    expected = batch.clone()
+    GAE(gamma=0.5, lmbda=0.9, value_network=critic)(expected)  # before the critic moves
+    calls = []
+    surrogate.value_estimator.register_forward_hook(lambda *args: calls.append(1))
+    info = stepper.step(None, batch)
+    assert len(calls) == 1  # not once per line-search trial, not again for the critic
+    assert torch.equal(batch["value_target"], expected["value_target"])
+    assert torch.equal(batch["advantage"], expected["advantage"])
+    assert bool(info["accepted"]) and info["loss_critic"] > 0
+    collector.shutdown()
+
+
+def test_a_trainer_checkpoint_restores_policy_critic_and_both_optimizers_bit_for_bit():
+    actor, critic, surrogate, stepper, trainer, collector = _stepper_parts()
+    for i, batch in enumerate(collector):  # three updates, then a checkpoint
+        stepper.step(trainer, batch)
+        if i == 2:
+            break
+    saved = trainer.state_dict()
+    batch = next(iter(collector))
+    stepper.step(trainer, batch.clone())
+    after = [p.detach().clone() for p in [*actor.parameters(), *critic.parameters()]]
+    collector.shutdown()
+
+    actor2, critic2, _, stepper2, trainer2, collector2 = _stepper_parts(seed=1)
+    assert not all(torch.equal(a, b) for a, b in zip(
+        [p for p in actor.parameters()], actor2.parameters(), strict=True))
+    trainer2.load_state_dict(saved)
+    assert stepper2.mirror_descent.iteration == 3
+    stepper2.step(trainer2, batch.clone())
+    restored = [*actor2.parameters(), *critic2.parameters()]
+    assert all(torch.equal(a, b) for a, b in zip(after, restored, strict=True))
+    collector2.shutdown()

@@ -46,8 +46,19 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
     assert first.returncode == 0, first.stderr[-2000:]
     ckpt = tmp_path / "a" / "checkpoints" / "iteration_000004.pt"
     second = run(tmp_path / "b", "collector.total_frames=6144", "loss.kl_direction=reverse",
-                 f"checkpoint.resume={tmp_path / 'a' / 'checkpoints'}")
+                 "optim.max_kl=0.001", f"checkpoint.resume={tmp_path / 'a' / 'checkpoints'}")
     assert second.returncode == 0, second.stderr[-2000:]
+    # the resumed run uses this command line's trust region, and says what changed
+    assert "resume: optim.max_kl=0.001 (the checkpoint had 0.01)" in second.stdout
+    assert "resume: collector.total_frames=6144 (the checkpoint had 4096)" in second.stdout
+    scalars = tmp_path / "b" / "trpo" / "scalars" / "train"
+    steps = [int(line.split(",")[0]) for line in
+             (scalars / "kl.csv").read_text().splitlines() if line]
+    kls, accepted = _csv(scalars / "kl.csv"), _csv(scalars / "accepted.csv")
+    after = [k for step, k, a in zip(steps, kls, accepted, strict=True) if step > 4096 and a]
+    assert after and all(k <= 0.001 * (1 + 1e-6) for k in after)
+    before = _csv(tmp_path / "a" / "trpo" / "scalars" / "train" / "kl.csv")
+    assert max(before) > 0.001  # the old bound let steps through that the new one stops
     summary = json.loads((tmp_path / "b" / "summary.json").read_text())
     assert summary["frames"] == 6144
     first_curve = json.loads((tmp_path / "a" / "summary.json").read_text())["eval_curve"]

@@ -80,9 +80,13 @@ class FiniteMDPEnv(EnvBase):
         self.mdp = mdp
         self.observation_kind = observation
         self.action_encoding = action_encoding
-        self.register_buffer("_P", mdp.P.reshape(X * A, X).to(self.device))
-        self.register_buffer("_r", mdp.r.to(self.device, torch.float32))
-        self.register_buffer("_initial", initial_distribution.to(self.device))
+        # The model is a constructor setting, not state: non-persistent buffers follow
+        # .to() but stay out of state_dict(), so a collector's (or a Trainer's) checkpoint
+        # of this env loads into a new one.
+        self.register_buffer("_P", mdp.P.reshape(X * A, X).to(self.device), persistent=False)
+        self.register_buffer("_r", mdp.r.to(self.device, torch.float32), persistent=False)
+        self.register_buffer("_initial", initial_distribution.to(self.device),
+                             persistent=False)
         self._generator = torch.Generator(device=self.device)
         if seed is not None:
             self._generator.manual_seed(seed)

@@ -90,6 +90,8 @@ class VineSampler:
         grayscale: ALE ids: ``"emulator"`` or ``"transform"``, as ``make_env``'s (see
             :mod:`torchrl_mirror.envs.atari`); ignored by other envs.
         image_size: ALE ids: side of the square frame (64).
+        device: where the actor runs and the batch is returned (the simulators and the
+            common random numbers stay on the CPU).
         **make_kwargs: passed to ``gym.make`` (for ALE, over v5's frame skip 4 and
             sticky actions 0.25).
     """
@@ -105,6 +107,7 @@ class VineSampler:
         seed: int = 0,
         grayscale: str = "emulator",
         image_size: int = 64,
+        device: torch.device | str = "cpu",
         **make_kwargs,
     ) -> None:
         check_env_id(env_id)
@@ -116,6 +119,7 @@ class VineSampler:
         self.env_id, self.actor = env_id, actor
         self.n_states, self.rollout_length, self.stride = n_states, rollout_length, stride
         self.gamma, self.seed = float(gamma), int(seed)
+        self.device = torch.device(device)
         self.atari = is_atari(env_id)
         if self.atari:  # make_env's defaults: v5's frame skip and sticky actions
             make_kwargs = {**atari_make_kwargs(V5_FRAME_SKIP, V5_STICKY_ACTIONS, grayscale),
@@ -161,9 +165,9 @@ class VineSampler:
     def _policy(self, obs: np.ndarray, generator: torch.Generator):
         """Logits and sampled one-hot actions for a batch of observations."""
         td = TensorDict({"observation": torch.as_tensor(obs, dtype=torch.float32)},
-                        [obs.shape[0]])
+                        [obs.shape[0]], device=self.device)
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-            logits = self.actor(td)["logits"]
+            logits = self.actor(td)["logits"].cpu()  # the CPU generator draws from it
         actions = torch.multinomial(torch.softmax(logits, -1), 1, generator=generator)
         return logits, actions.squeeze(-1).numpy()
 
@@ -218,9 +222,9 @@ class VineSampler:
             if not alive.any():
                 break
         self.last_frames = steps
-        q = torch.as_tensor(q.reshape(N, A), dtype=torch.float32)
-        obs_rs = torch.as_tensor(np.stack(observations))
-        td = TensorDict({"observation": obs_rs}, [N])
+        q = torch.as_tensor(q.reshape(N, A), dtype=torch.float32, device=self.device)
+        obs_rs = torch.as_tensor(np.stack(observations), device=self.device)
+        td = TensorDict({"observation": obs_rs}, [N], device=self.device)
         with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
             td = self.actor(td)
         probs = torch.softmax(td["logits"], -1)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict, TensorDictBase, TensorDictParams
 from tensordict.nn import ProbabilisticTensorDictModule, TensorDictModule
-from tensordict.utils import NestedKey
+from tensordict.utils import NestedKey, unravel_key
 from torch import distributions as D
 from torchrl.data import (
     Binary,
@@ -29,6 +29,7 @@ __all__ = [
     "reduce",
     "distribution_class_of",
     "check_actor_matches_action_spec",
+    "KeyedLossModule",
     "PolicyLossModule",
     "ActionKeys",
 ]
@@ -114,7 +115,62 @@ class ActionKeys:
     action: NestedKey = "action"
 
 
-class PolicyLossModule(LossModule):
+def unique_keys(keys) -> list[NestedKey]:
+    """``keys`` without repeats, in first-seen order, nested keys unravelled."""
+    out: list[NestedKey] = []
+    for key in keys:
+        key = unravel_key(key)
+        if key not in out:
+            out.append(key)
+    return out
+
+
+class KeyedLossModule(LossModule):
+    """The key bookkeeping every loss of the package shares, as TorchRL's losses do it.
+
+    * ``in_keys``: every entry ``forward`` reads, derived from the networks and
+      ``tensor_keys`` by :meth:`_default_in_keys` (so ``loss(batch.select(*loss.in_keys))``
+      works); settable, and re-derived after :meth:`set_keys`.
+    * ``out_keys``: ``OUTPUTS``, the keys ``forward`` writes in order; settable, so
+      tensordict's ``select_out_keys`` / ``reset_out_keys`` work.
+    * :meth:`_outputs` builds ``forward``'s TensorDict in ``OUTPUTS`` order.
+    """
+
+    OUTPUTS: tuple[str, ...] = ()  # forward's keys, in order; out_keys derives from it
+    _in_keys_set: list[NestedKey] | None = None
+    _out_keys_set: list[NestedKey] | None = None
+
+    def _default_in_keys(self) -> list[NestedKey]:
+        raise NotImplementedError
+
+    @property
+    def in_keys(self) -> list[NestedKey]:
+        if self._in_keys_set is not None:
+            return list(self._in_keys_set)
+        return unique_keys(self._default_in_keys())
+
+    @in_keys.setter
+    def in_keys(self, values) -> None:
+        self._in_keys_set = None if values is None else unique_keys(values)
+
+    @property
+    def out_keys(self) -> list[NestedKey]:
+        return list(self.OUTPUTS) if self._out_keys_set is None else list(self._out_keys_set)
+
+    @out_keys.setter
+    def out_keys(self, values) -> None:
+        self._out_keys_set = None if values is None else unique_keys(values)
+
+    def _set_in_keys(self) -> None:
+        """TorchRL calls this after keys change: re-derive ``in_keys``."""
+        self._in_keys_set = None
+
+    def _outputs(self, values: dict) -> TensorDict:
+        """The output TensorDict, in OUTPUTS order; a missing key is a KeyError."""
+        return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])
+
+
+class PolicyLossModule(KeyedLossModule):
     """Base for losses of a TorchRL ``ProbabilisticActor``.
 
     Holds the actor functionally (``actor_network_params``, TorchRL's convention) and
@@ -124,18 +180,24 @@ class PolicyLossModule(LossModule):
     actor_network: TensorDictModule
     actor_network_params: TensorDictParams
     target_actor_network_params: TensorDictParams
-    OUTPUTS: tuple[str, ...] = ()  # forward's keys, in order; out_keys derives from it
 
-    @property
-    def out_keys(self) -> list[str]:
-        return list(self.OUTPUTS)
+    def _default_in_keys(self) -> list[NestedKey]:
+        return list(self.actor_network.in_keys)
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         """No value estimator by default (losses that have one override this)."""
+        self._set_in_keys()
 
-    def _outputs(self, values: dict) -> TensorDict:
-        """The output TensorDict, in OUTPUTS order; a missing key is a KeyError."""
-        return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])
+    def behaviour_keys(self) -> list[NestedKey]:
+        """The distribution parameters of the behaviour policy the batch must carry (the
+        actor's ``ProbabilisticTensorDictModule`` in_keys, e.g. ``logits`` or
+        ``loc``/``scale``)."""
+        return list(self._prob_module().in_keys)
+
+    def _prob_module(self) -> ProbabilisticTensorDictModule:
+        return next(
+            m for m in self.actor_network.modules() if isinstance(m, ProbabilisticTensorDictModule)
+        )
 
     def _init_actor(self, actor_network: TensorDictModule, action_spec: TensorSpec | None):
         if not isinstance(actor_network, TensorDictModule):
@@ -184,10 +246,7 @@ class PolicyLossModule(LossModule):
     def behaviour_dist(self, tensordict: TensorDictBase) -> D.Distribution:
         """q(·|s): the policy that collected the batch, rebuilt from the distribution
         parameters the collector stored in it (e.g. ``logits`` or ``loc``/``scale``)."""
-        prob_module = next(
-            m for m in self.actor_network.modules() if isinstance(m, ProbabilisticTensorDictModule)
-        )
-        keys = list(prob_module.in_keys)
+        keys = self.behaviour_keys()
         missing = [k for k in keys if k not in tensordict.keys(True)]
         if missing:
             raise KeyError(

@@ -93,9 +93,8 @@ class ConditionalDivergenceLoss(PolicyLossModule):
         self._init_actor(actor_network, action_spec)
         self.register_coeff_buffer("coeff", float(coeff))
 
-    @property
-    def in_keys(self) -> list[NestedKey]:
-        return list(self.actor_network.in_keys)
+    def _default_in_keys(self) -> list[NestedKey]:
+        return [*self.actor_network.in_keys, *self.behaviour_keys()]
 
     def divergence(self, tensordict: TensorDictBase) -> torch.Tensor:
         """Per-state KL in the configured direction, differentiable in θ."""

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
-from tensordict.utils import NestedKey
 from torchrl.data import TensorSpec
 
 from torchrl_mirror.objectives.common import (
@@ -74,10 +73,6 @@ class ConditionalEntropyLoss(PolicyLossModule):
         self.samples = int(check_positive("samples", samples))
         self._init_actor(actor_network, action_spec)
         self.register_coeff_buffer("coeff", float(coeff))
-
-    @property
-    def in_keys(self) -> list[NestedKey]:
-        return list(self.actor_network.in_keys)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         dist = self.current_dist(tensordict)

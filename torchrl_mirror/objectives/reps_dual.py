@@ -48,12 +48,11 @@ import math
 from dataclasses import dataclass
 
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
-from torchrl.objectives import LossModule
 
-from torchrl_mirror.objectives.common import check_positive
+from torchrl_mirror.objectives.common import KeyedLossModule, check_positive
 from torchrl_mirror.objectives.functional import RepsDualExtras, reps_dual
 
 __all__ = ["REPSDualLoss"]
@@ -68,7 +67,7 @@ def _group_mean(values: torch.Tensor, groups: torch.Tensor) -> torch.Tensor:
     return (sums / counts)[groups]
 
 
-class REPSDualLoss(LossModule):
+class REPSDualLoss(KeyedLossModule):
     """The sample REPS dual ĝ(V, η_P) (the D_S step of the unified view).
 
     Args:
@@ -165,21 +164,20 @@ class REPSDualLoss(LossModule):
         """η_P = exp(log η_P) > 0."""
         return self.log_temperature.exp()
 
-    @property
-    def in_keys(self) -> list[NestedKey]:
+    def _default_in_keys(self) -> list[NestedKey]:
         if self.form == "advantage":
             return [self.tensor_keys.advantage]
         keys = list(self.value_network.in_keys)
         if self.form == "returns":
             return [*keys, self.tensor_keys.return_to_go]
-        return [*keys, *[("next", k) for k in keys], ("next", self.tensor_keys.reward)]
-
-    @property
-    def out_keys(self) -> list[str]:
-        return list(self.OUTPUTS)
+        keys = [*keys, *[("next", k) for k in keys], ("next", self.tensor_keys.reward),
+                ("next", self.tensor_keys.terminated)]
+        if self.next_value == "state_action_mean":
+            keys.append(self.tensor_keys.action)
+        return keys
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
+        self._set_in_keys()
 
     def _value(self, tensordict: TensorDictBase) -> torch.Tensor:
         inputs = tensordict.select(*self.value_network.in_keys, strict=False).copy()
@@ -271,4 +269,4 @@ class REPSDualLoss(LossModule):
             "ess": extras.ess,
             "bellman_error_mean": delta.detach().mean(),
         }
-        return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])
+        return self._outputs(values)

@@ -90,8 +90,7 @@ class ShannonEntropyLoss(PolicyLossModule):
         self._init_actor(actor_network, action_spec)
         self.register_coeff_buffer("coeff", float(coeff))
 
-    @property
-    def in_keys(self) -> list[NestedKey]:
+    def _default_in_keys(self) -> list[NestedKey]:
         return [*self.actor_network.in_keys, self.tensor_keys.state]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:

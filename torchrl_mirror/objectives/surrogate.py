@@ -25,14 +25,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.data import TensorSpec
-from torchrl.objectives import LossModule
 from torchrl.objectives.utils import ValueEstimators, dispatch_value_estimator, distance_loss
 
 from torchrl_mirror.objectives.common import (
+    KeyedLossModule,
     PolicyLossModule,
     check_positive,
     check_reduction,
@@ -109,7 +109,16 @@ class _ValueEstimatorMixin:
         )
         return self
 
+    def _estimator_in_keys(self) -> list[NestedKey]:
+        """What the value estimator reads: the critic's inputs now and at ``next``, and
+        the ``next`` reward, done and terminated flags."""
+        keys = self.tensor_keys
+        critic_in = list(self.critic_network.in_keys)
+        return [*critic_in, *[("next", k) for k in critic_in], ("next", keys.reward),
+                ("next", keys.done), ("next", keys.terminated)]
+
     def _forward_value_estimator_keys(self, **kwargs) -> None:
+        self._set_in_keys()
         if self._value_estimator is not None:
             keys = self.tensor_keys
             self._value_estimator.set_keys(
@@ -174,18 +183,16 @@ class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
         self.reduction = check_reduction(reduction)
         self.normalize_advantage = bool(normalize_advantage)
         self._init_actor(actor_network, action_spec)
-        # Held outside the module tree: the surrogate only reads V (under no_grad), so its
-        # parameters() are the actor's alone and never collide with a CriticLoss's.
-        self._critic = (critic_network,)
+        # A registered submodule, so .to(), state_dict() and functional calls see it. The
+        # surrogate reads V under no_grad only: its gradient never reaches the critic.
+        self.critic_network = critic_network
 
-    @property
-    def critic_network(self) -> TensorDictModule | None:
-        return self._critic[0]
-
-    @property
-    def in_keys(self) -> list[NestedKey]:
+    def _default_in_keys(self) -> list[NestedKey]:
         keys = self.tensor_keys
-        return [*self.actor_network.in_keys, keys.action, keys.sample_log_prob]
+        read = [*self.actor_network.in_keys, keys.action, keys.sample_log_prob]
+        if self.critic_network is None:
+            return [*read, keys.advantage]  # nothing can estimate it: the batch must hold it
+        return [*read, *self._estimator_in_keys()]
 
     def per_example(self, tensordict: TensorDictBase):
         """(π_θ/q · Â per example with gradient, extras, Â) — for line searches."""
@@ -243,7 +250,7 @@ class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
         return self._outputs(values)
 
 
-class CriticLoss(_ValueEstimatorMixin, LossModule):
+class CriticLoss(_ValueEstimatorMixin, KeyedLossModule):
     """coeff · distance(V(s), target): the critic's regression loss.
 
     The target is ``value_target`` from the batch, or computed by the value estimator
@@ -280,13 +287,8 @@ class CriticLoss(_ValueEstimatorMixin, LossModule):
         self.critic_network = critic_network
         self.register_coeff_buffer("coeff", float(coeff))
 
-    @property
-    def in_keys(self) -> list[NestedKey]:
-        return list(self.critic_network.in_keys)
-
-    @property
-    def out_keys(self) -> list[str]:
-        return list(self.OUTPUTS)
+    def _default_in_keys(self) -> list[NestedKey]:
+        return self._estimator_in_keys()
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         tensordict = self._ensure_advantage(tensordict, self.tensor_keys.value_target)
@@ -298,4 +300,4 @@ class CriticLoss(_ValueEstimatorMixin, LossModule):
         with torch.no_grad():
             explained = 1 - (target - prediction).var() / target.var().clamp_min(1e-12)
         values = {"loss_critic": reduce(loss, self.reduction), "explained_variance": explained}
-        return TensorDict({k: values[k] for k in self.OUTPUTS}, batch_size=[])
+        return self._outputs(values)

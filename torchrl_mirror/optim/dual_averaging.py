@@ -43,6 +43,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl_mirror.exact.schedules import StepSizeSchedule
 from torchrl_mirror.objectives import ConditionalEntropyLoss, SurrogateLoss
 from torchrl_mirror.objectives.common import check_positive
+from torchrl_mirror.optim.state import load_optimizer_state
 
 __all__ = ["DualAveraging", "DA_MODES"]
 
@@ -97,9 +98,16 @@ class DualAveraging:
                               else check_positive("max_grad_norm", max_grad_norm))
         self.iteration = 0
 
-    def step(self, batch: TensorDictBase) -> TensorDict:
-        """One dual-averaging step from the batch; returns detached diagnostics."""
-        self.iteration += 1
+    def step(self, batch: TensorDictBase, step: int | None = None) -> TensorDict:
+        """The dual-averaging step k from the batch; returns detached diagnostics.
+
+        ``step`` is k, the global step count this update is (η_k = ``schedule(k)``):
+        asynchronous workers that share one policy pass the count they share. ``None``
+        takes this object's own next count, ``iteration + 1``.
+        """
+        if step is not None and not (isinstance(step, int) and step >= 1):
+            raise ValueError(f"step must be an integer ≥ 1, got {step!r}")
+        self.iteration = self.iteration + 1 if step is None else step
         if self.mode == "fix":
             self.entropy.coeff.fill_(1.0 / self.schedule(self.iteration))
         steps = 1 if self.mode == "a3c" else self.inner_steps
@@ -137,4 +145,4 @@ class DualAveraging:
             raise ValueError(f"state_dict is for mode {state['mode']!r}, not {self.mode!r}")
         self.iteration = int(state["iteration"])
         self.entropy.coeff.fill_(state["entropy_coeff"])
-        self.optimizer.load_state_dict(state["optimizer"])
+        load_optimizer_state(self.optimizer, state["optimizer"])

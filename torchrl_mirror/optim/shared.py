@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import torch
 
+from torchrl_mirror.optim.state import load_optimizer_state
+
 __all__ = ["share_optimizer_state", "load_shared_state_dict", "make_optimizer", "OPTIMIZERS"]
 
 OPTIMIZERS = ("rmsprop", "adam")
@@ -54,8 +56,10 @@ def _share_state_tensors(optimizer: torch.optim.Optimizer) -> torch.optim.Optimi
 
 
 def load_shared_state_dict(optimizer: torch.optim.Optimizer, state_dict: dict) -> None:
-    """``optimizer.load_state_dict`` (which makes new, private tensors), then share them."""
-    optimizer.load_state_dict(state_dict)
+    """Load the saved per-parameter state (keeping ``optimizer``'s own hyperparameters,
+    see :func:`~torchrl_mirror.optim.load_optimizer_state`), which makes new, private
+    tensors, then share them."""
+    load_optimizer_state(optimizer, state_dict)
     _share_state_tensors(optimizer)
 
 

@@ -38,6 +38,7 @@ Example:
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import torch
@@ -47,11 +48,21 @@ from torchrl.trainers import OptimizationStepper
 from torchrl_mirror.objectives import CriticLoss
 from torchrl_mirror.optim.dual_averaging import DualAveraging
 from torchrl_mirror.optim.mirror_descent import MirrorDescent
+from torchrl_mirror.optim.state import load_optimizer_state
 
 __all__ = ["MirrorDescentStepper", "DualAveragingStepper"]
 
 
 class _PolicyStepper(OptimizationStepper):
+    """One policy update and an optional critic fit per Trainer step.
+
+    The surrogate's value estimator (the user's, from ``make_value_estimator``) runs once
+    per batch, in the batch itself: the policy update, every line-search trial and the
+    critic fit then read the same ``advantage`` and ``value_target``. A batch that already
+    holds ``advantage`` is used as given. ``state_dict`` holds the policy's and the
+    critic's weights and both optimizers' states, so a Trainer checkpoint restores all.
+    """
+
     def __init__(
         self,
         policy_optimizer: MirrorDescent | DualAveraging,
@@ -65,11 +76,26 @@ class _PolicyStepper(OptimizationStepper):
         self.critic_loss, self.critic_optimizer = critic_loss, critic_optimizer
         self.critic_steps = int(critic_steps)
 
+    @property
+    def surrogate(self):
+        return self.policy_optimizer.surrogate
+
+    def estimate_advantage(self, batch: TensorDictBase) -> TensorDictBase:
+        """Write ``advantage`` and ``value_target`` into ``batch`` (in place) with the
+        surrogate's value estimator, unless the batch already holds an advantage."""
+        surrogate = self.surrogate
+        keys = surrogate.tensor_keys
+        if batch.get(keys.advantage, None) is None and surrogate.critic_network is not None:
+            with torch.no_grad():
+                surrogate.value_estimator(batch)
+        return batch
+
     def step(self, trainer: Any, sub_batch: TensorDictBase) -> TensorDictBase:
-        info = self.policy_optimizer.step(sub_batch)
+        batch = self.estimate_advantage(sub_batch)
+        info = self.policy_optimizer.step(batch)
         if self.critic_loss is not None:
             for _ in range(self.critic_steps):
-                out = self.critic_loss(sub_batch)
+                out = self.critic_loss(batch)
                 self.critic_optimizer.zero_grad()
                 out["loss_critic"].backward()
                 self.critic_optimizer.step()
@@ -77,18 +103,29 @@ class _PolicyStepper(OptimizationStepper):
             info["explained_variance"] = out["explained_variance"]
         return info.apply(lambda t: t.float())
 
+    def _modules(self) -> dict[str, torch.nn.Module]:
+        modules = {"policy_loss": self.surrogate}  # the actor's weights (and the critic's)
+        if self.critic_loss is not None:
+            modules["critic_loss"] = self.critic_loss
+        return modules
+
     def state_dict(self) -> dict[str, Any]:
         return {
             "policy": self.policy_optimizer.state_dict(),
-            "critic_optimizer": self.critic_optimizer.state_dict()
+            **{name: copy.deepcopy(module.state_dict())
+               for name, module in self._modules().items()},
+            "critic_optimizer": copy.deepcopy(self.critic_optimizer.state_dict())
             if self.critic_optimizer is not None
             else None,
         }
 
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        for name, module in self._modules().items():
+            if name in state_dict:
+                module.load_state_dict(state_dict[name])
         self.policy_optimizer.load_state_dict(state_dict["policy"])
         if self.critic_optimizer is not None and state_dict["critic_optimizer"] is not None:
-            self.critic_optimizer.load_state_dict(state_dict["critic_optimizer"])
+            load_optimizer_state(self.critic_optimizer, state_dict["critic_optimizer"])
 
 
 class MirrorDescentStepper(_PolicyStepper):

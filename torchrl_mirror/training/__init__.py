@@ -2,6 +2,7 @@
 atomic checkpoints, deterministic evaluation, summaries and learning curves."""
 
 from torchrl_mirror.training.checkpoint import (
+    changed_settings,
     check_same_env,
     load_checkpoint,
     parameter_checksum,
@@ -22,6 +23,7 @@ from torchrl_mirror.training.evaluation import (
     exact_average_reward,
     make_evaluator,
 )
+from torchrl_mirror.training.ray_collector import make_ray_collector
 from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve, frames_to_threshold
 from torchrl_mirror.training.tracker import LOGGER_BACKENDS, Tracker
@@ -32,10 +34,12 @@ __all__ = [
     "check",
     "compose_config",
     "run_recipe",
+    "make_ray_collector",
     "RunFolder",
     "save_checkpoint",
     "load_checkpoint",
     "check_same_env",
+    "changed_settings",
     "parameter_checksum",
     "evaluate_policy",
     "EVAL_POLICIES",

@@ -9,7 +9,8 @@ import torch
 
 from torchrl_mirror.training.run_folder import atomic_write_bytes
 
-__all__ = ["save_checkpoint", "load_checkpoint", "check_same_env", "parameter_checksum"]
+__all__ = ["save_checkpoint", "load_checkpoint", "check_same_env", "changed_settings",
+           "parameter_checksum"]
 
 _FORMAT = "torchrl_mirror.checkpoint/1"
 
@@ -62,6 +63,39 @@ def check_same_env(state: dict, cfg, setting: str = "checkpoint.resume") -> None
         if was != now:
             raise ConfigError(f"{setting}: the checkpoint was trained with env.grayscale={was}, "
                               f"this run has env.grayscale={now} (add env.grayscale={was})")
+
+
+def _flatten(tree, prefix: str = "") -> dict:
+    if not isinstance(tree, dict):
+        return {prefix: tree}
+    out = {}
+    for key, value in tree.items():
+        out.update(_flatten(value, f"{prefix}.{key}" if prefix else str(key)))
+    return out
+
+
+def changed_settings(state: dict, cfg, *, report: bool = True) -> dict[str, tuple]:
+    """``{setting: (the checkpoint's, this run's)}`` for every setting of ``cfg`` that
+    differs from the config saved in the checkpoint (``checkpoint.resume`` aside). A
+    resumed run uses this run's settings; with ``report`` it prints one line for each.
+
+    Example:
+        >>> from omegaconf import OmegaConf
+        >>> cfg = OmegaConf.create({"optim": {"max_kl": 0.001}, "checkpoint": {"resume": "a"}})
+        >>> changed_settings({"config": {"optim": {"max_kl": 0.01}}}, cfg)
+        resume: optim.max_kl=0.001 (the checkpoint had 0.01)
+        {'optim.max_kl': (0.01, 0.001)}
+    """
+    from omegaconf import OmegaConf
+
+    saved = _flatten(state.get("config") or {})
+    now = _flatten(OmegaConf.to_container(cfg, resolve=True))
+    changed = {k: (saved.get(k), v) for k, v in now.items()
+               if k != "checkpoint.resume" and k in saved and saved[k] != v}
+    if report:
+        for key, (was, value) in changed.items():
+            print(f"resume: {key}={value} (the checkpoint had {was})")
+    return changed
 
 
 def parameter_checksum(module: torch.nn.Module) -> float:

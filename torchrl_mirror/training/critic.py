@@ -41,7 +41,8 @@ def fit_critic(
 ) -> float:
     """``epochs`` shuffled passes over ``batch`` (flattened), one step per minibatch of
     ``minibatch_size``; returns the last minibatch's loss (NaN when ``epochs`` is 0)."""
-    flat = batch.reshape(-1).select(*loss.in_keys, loss.tensor_keys.value_target)
+    # the targets are in the batch: the critic's inputs and them are all a step reads
+    flat = batch.reshape(-1).select(*loss.critic_network.in_keys, loss.tensor_keys.value_target)
     last = torch.tensor(float("nan"))
     for _ in range(epochs):
         for index in torch.randperm(flat.numel(), generator=generator).split(minibatch_size):

@@ -27,7 +27,8 @@ def evaluate_policy(actor: TensorDictModule, env: EnvBase, max_steps: int,
 def episode_returns(actor: TensorDictModule, env: EnvBase, max_steps: int,
                     policy: str = "mode") -> torch.Tensor:
     """The return of the first episode of each copy of the batched ``env`` (float64, one
-    per copy), under ``policy`` (``"mode"`` or ``"sample"``), at most ``max_steps`` steps.
+    per copy, on the CPU), under ``policy`` (``"mode"`` or ``"sample"``), at most
+    ``max_steps`` steps. The running sums live on the env's device, beside its rewards.
 
     Steps one transition at a time and keeps nothing but the running returns, so memory
     stays flat however long the episodes (a pixel rollout of 10,000 steps would hold
@@ -36,8 +37,9 @@ def episode_returns(actor: TensorDictModule, env: EnvBase, max_steps: int,
     if policy not in EVAL_POLICIES:
         raise ValueError(f"eval.policy must be one of {sorted(EVAL_POLICIES)}, got {policy!r}")
     n = env.batch_size.numel() if env.batch_size else 1
-    returns = torch.zeros(n, dtype=torch.float64)
-    finished = torch.zeros(n, dtype=torch.bool)
+    device = env.device if env.device is not None else torch.device("cpu")
+    returns = torch.zeros(n, dtype=torch.float64, device=device)  # beside the rewards
+    finished = torch.zeros(n, dtype=torch.bool, device=device)
     with set_exploration_type(EVAL_POLICIES[policy]):
         td = env.reset()
         for _ in range(max_steps):
@@ -48,7 +50,7 @@ def episode_returns(actor: TensorDictModule, env: EnvBase, max_steps: int,
             finished |= step["next", "done"].reshape(n)
             if finished.all():
                 break
-    return returns
+    return returns.cpu()
 
 
 @torch.no_grad()

@@ -1,0 +1,175 @@
+r"""TRPO's trust-region step (Schulman et al. 2015; the report's eq. 42): mirror descent
+with D_C as a hard bound.
+
+maximise L(θ) = Ê[π_θ/q · Â] subject to Ê_x KL ≤ δ. Natural gradient s = F⁻¹g by
+conjugate gradient on Fisher-vector products (Hessian-vector products of the mean KL),
+step β = √(2δ / sᵀFs), then a backtracking line search that accepts a step only if the
+surrogate improved, the KL (in the divergence loss's direction) is within δ and both are
+finite; otherwise every parameter is restored exactly.
+
+Example:
+    >>> import torch
+    >>> from tensordict import TensorDict
+    >>> from tensordict.nn import TensorDictModule
+    >>> from torchrl.envs.utils import ExplorationType, set_exploration_type
+    >>> from torchrl.modules import ProbabilisticActor
+    >>> from torchrl_mirror.objectives import ConditionalDivergenceLoss, SurrogateLoss
+    >>> torch.manual_seed(0)  # doctest: +ELLIPSIS
+    <...>
+    >>> actor = ProbabilisticActor(
+    ...     TensorDictModule(torch.nn.Linear(4, 3), ["observation"], ["logits"]),
+    ...     in_keys=["logits"], distribution_class=torch.distributions.Categorical,
+    ...     return_log_prob=True)
+    >>> with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+    ...     batch = actor(TensorDict({"observation": torch.randn(256, 4)}, [256]))
+    >>> batch["advantage"] = torch.randn(256, 1)
+    >>> trpo = TrustRegion(SurrogateLoss(actor), ConditionalDivergenceLoss(actor), max_kl=0.01)
+    >>> info = trpo.step(batch)
+    >>> bool(info["accepted"]) and float(info["kl"]) <= 0.01
+    True
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torch.nn.utils import parameters_to_vector, vector_to_parameters
+
+from torchrl_mirror.objectives import ConditionalDivergenceLoss, SurrogateLoss
+from torchrl_mirror.objectives.common import check_positive
+from torchrl_mirror.optim.conjugate_gradient import conjugate_gradient
+from torchrl_mirror.optim.fisher import flat_grad, kl_hessian_vector_product
+from torchrl_mirror.optim.update import PolicyUpdate, actor_parameters
+
+__all__ = ["TrustRegion", "TrustRegionSettings", "STATUS"]
+
+STATUS = ("accepted", "line_search_failed", "non_finite_direction")
+
+
+@dataclass
+class TrustRegionSettings:
+    """The trust-region step's settings.
+
+    Args:
+        max_kl: δ > 0, the bound on the mean KL.
+        cg_iterations: conjugate-gradient iterations (Fisher-vector products).
+        cg_damping: λ added to F (F + λI), ≥ 0.
+        cg_residual_tol: CG stops when ‖r‖² is below this.
+        backtrack_ratio: the line search shrinks the step by this factor, in (0, 1).
+        max_backtracks: line-search trials.
+        accept_ratio: also require actual ≥ accept_ratio · expected improvement (≥ 0).
+    """
+
+    max_kl: float = 0.01
+    cg_iterations: int = 10
+    cg_damping: float = 0.1
+    cg_residual_tol: float = 1e-10
+    backtrack_ratio: float = 0.8
+    max_backtracks: int = 10
+    accept_ratio: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_positive("max_kl", self.max_kl)
+        check_positive("cg_iterations", self.cg_iterations)
+        check_positive("max_backtracks", self.max_backtracks)
+        if not (self.cg_damping >= 0 and math.isfinite(self.cg_damping)):
+            raise ValueError(f"cg_damping must be ≥ 0, got {self.cg_damping}")
+        if not 0 < self.backtrack_ratio < 1:
+            raise ValueError(f"backtrack_ratio must be in (0, 1), got {self.backtrack_ratio}")
+        if not self.accept_ratio >= 0:
+            raise ValueError(f"accept_ratio must be ≥ 0, got {self.accept_ratio}")
+
+
+class TrustRegion(PolicyUpdate):
+    """TRPO's step on the actor of ``surrogate`` and ``divergence`` (the same actor).
+
+    Args:
+        surrogate: :class:`~torchrl_mirror.objectives.SurrogateLoss`, the objective.
+        divergence: :class:`~torchrl_mirror.objectives.ConditionalDivergenceLoss`, the KL
+            that is bounded (in its ``direction``) and whose Hessian is the metric.
+        **settings: the fields of :class:`TrustRegionSettings`; an unknown name raises
+            ``TypeError``.
+
+    Diagnostics: ``accepted``, ``kl``, ``surrogate_before``, ``surrogate_after``,
+    ``expected_improvement``, ``actual_improvement``, ``backtracks``, ``cg_residual``,
+    ``cg_iterations``, ``step_scale``, ``status`` (an index into :data:`STATUS`),
+    ``iteration``.
+    """
+
+    mode = "trust_region"
+
+    def __init__(self, surrogate: SurrogateLoss, divergence: ConditionalDivergenceLoss,
+                 **settings) -> None:
+        params = actor_parameters(surrogate)
+        if {id(p) for p in params} != {id(p) for p in actor_parameters(divergence)}:
+            raise ValueError("surrogate and divergence must be losses of the same actor")
+        super().__init__(TrustRegionSettings(**settings), params)
+        self.surrogate, self.divergence = surrogate, divergence
+
+    def _step(self, batch: TensorDictBase) -> TensorDict:
+        config, surrogate, divergence, params = (self.config, self.surrogate, self.divergence,
+                                                 self._params)
+        theta_old = parameters_to_vector(params).detach().clone()
+
+        def evaluate() -> tuple[float, float]:
+            with torch.no_grad():
+                surr = surrogate.per_example(batch)[0].mean().item()
+                kl = divergence.divergence(batch).mean().item()
+            return surr, kl
+
+        # 1. g = ∇ surrogate and the Fisher-vector product at θ_old
+        surr_value = surrogate.per_example(batch)[0].mean()
+        surr_old = surr_value.item()
+        g = flat_grad(surr_value, params)
+        Fv = kl_hessian_vector_product(divergence.divergence(batch).mean(), params,
+                                       config.cg_damping)
+        # 2. s = F⁻¹ g, β = √(2δ / sᵀFs)
+        s, cg = conjugate_gradient(Fv, g, config.cg_iterations, config.cg_residual_tol)
+        sFs = (s @ Fv(s)).item()
+        expected_full = float("nan")
+        status, backtracks, kl_new, surr_new = "non_finite_direction", 0, 0.0, surr_old
+        accepted = False
+        beta = math.sqrt(2 * config.max_kl / sFs) if sFs > 0 and math.isfinite(sFs) else 0.0
+        if beta > 0 and torch.isfinite(s).all() and math.isfinite(surr_old):
+            full_step = beta * s
+            expected_full = (g @ full_step).item()
+            status = "line_search_failed"
+            # 3. backtracking line search
+            for backtracks in range(config.max_backtracks):  # noqa: B007
+                fraction = config.backtrack_ratio**backtracks
+                vector_to_parameters(theta_old + fraction * full_step, params)
+                surr_new, kl_new = evaluate()
+                improvement = surr_new - surr_old
+                if (
+                    math.isfinite(surr_new)
+                    and math.isfinite(kl_new)
+                    and kl_new <= config.max_kl
+                    and improvement > 0
+                    and improvement >= config.accept_ratio * fraction * expected_full
+                ):
+                    accepted, status = True, "accepted"
+                    break
+        if not accepted:
+            vector_to_parameters(theta_old, params)  # bit-for-bit restore
+            surr_new, kl_new = surr_old, 0.0
+        fraction = config.backtrack_ratio**backtracks if accepted else 0.0
+        return TensorDict(
+            {
+                "accepted": torch.tensor(accepted),
+                "kl": torch.tensor(kl_new),
+                "surrogate_before": torch.tensor(surr_old),
+                "surrogate_after": torch.tensor(surr_new),
+                "expected_improvement": torch.tensor(fraction * expected_full
+                                                     if accepted else float("nan")),
+                "actual_improvement": torch.tensor(surr_new - surr_old),
+                "backtracks": torch.tensor(backtracks if accepted else config.max_backtracks),
+                "cg_residual": torch.tensor(cg.residual),
+                "cg_iterations": torch.tensor(cg.iterations),
+                "step_scale": torch.tensor(beta * fraction),
+                "status": torch.tensor(STATUS.index(status)),
+            },
+            batch_size=[],
+        )
