@@ -15,8 +15,6 @@ Example:
 
 from __future__ import annotations
 
-import math
-import random
 from collections.abc import Callable, Sequence
 
 THRESHOLDS = {"CartPole-v1": 475.0, "Acrobot-v1": -100.0, "Pendulum-v1": -200.0}
@@ -61,14 +59,21 @@ def bootstrap_ci(
     resamples: int = 2000,
     seed: int = 0,
 ) -> tuple[float, float]:
-    """Percentile bootstrap interval of ``statistic`` over ``values``."""
+    """Percentile bootstrap interval of ``statistic`` over ``values``
+    (``scipy.stats.bootstrap``, ``method="percentile"``). Identical values give a
+    zero-width interval (scipy would warn and return NaN)."""
     if not values:
         return (float("nan"), float("nan"))
-    rng = random.Random(seed)
-    stats = sorted(statistic([rng.choice(values) for _ in values]) for _ in range(resamples))
-    lo = stats[int(math.floor((1 - level) / 2 * resamples))]
-    hi = stats[min(resamples - 1, int(math.ceil((1 + level) / 2 * resamples)) - 1)]
-    return (lo, hi)
+    if len(set(values)) == 1:
+        return (float(values[0]), float(values[0]))
+    import numpy as np
+    from scipy.stats import bootstrap
+
+    result = bootstrap((np.asarray(values, dtype=float),), lambda x: statistic(list(x)),
+                       vectorized=False, n_resamples=resamples, confidence_level=level,
+                       method="percentile", rng=np.random.default_rng(seed))
+    interval = result.confidence_interval
+    return (float(interval.low), float(interval.high))
 
 
 def recorded_command(script: str, argv: Sequence[str]) -> str:

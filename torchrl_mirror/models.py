@@ -20,7 +20,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
-from tensordict.nn import TensorDictModule
+from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule
 from torchrl.data import Categorical, OneHot, TensorSpec
 from torchrl.modules import (
     MLP,
@@ -39,17 +39,6 @@ def _activation(name: str) -> type[torch.nn.Module]:
     if name not in ACTIVATIONS:
         raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {name!r}")
     return ACTIVATIONS[name]
-
-
-class _StateIndependentScale(torch.nn.Module):
-    """loc ↦ (loc, exp(log_std)) with a learned log-std per action dimension."""
-
-    def __init__(self, action_dim: int, initial_log_std: float) -> None:
-        super().__init__()
-        self.log_std = torch.nn.Parameter(torch.full((action_dim,), float(initial_log_std)))
-
-    def forward(self, loc: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return loc, self.log_std.exp().expand_as(loc)
 
 
 def make_actor(
@@ -97,7 +86,9 @@ def make_actor(
     net = torch.nn.Sequential(
         MLP(in_features=obs_dim, out_features=action_dim, num_cells=list(hidden),
             activation_class=act),
-        _StateIndependentScale(action_dim, initial_log_std),
+        # tensordict's own loc ↦ (loc, exp(log σ)), one learned log σ per action dimension
+        # (σ floored at 1e-4)
+        AddStateIndependentNormalScale(action_dim, init_value=float(initial_log_std)),
     )
     return ProbabilisticActor(
         TensorDictModule(net, [in_key], ["loc", "scale"]),
