@@ -13,7 +13,7 @@ torch thread:
   asks for: 210×160 grayscale by default, RGB with ``env.grayscale=transform``; when
   they differ, gymnasium's default RGB frames are measured too, as a second baseline);
 - pipeline: ``torchrl_mirror.envs.make_env`` (SyncVectorEnv with DISABLED autoreset in
-  TorchRL's GymWrapper; Breakout with the seed's 64×64 grayscale frames, grayscale by the
+  TorchRL's GymWrapper; Breakout with the report's 64×64 grayscale frames, grayscale by the
   emulator as the recipe does, and by TorchRL's GrayScale on RGB frames with
   ``env.grayscale=transform``; ``torchrl_mirror/envs/atari.py``) under
   ``torchrl.collectors.Collector`` with the recipe's actor, as recipes/trpo/train.py

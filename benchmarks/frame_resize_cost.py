@@ -1,4 +1,4 @@
-"""Cost of turning one batched step's ALE grayscale frames into the seed's 64×64 vectors:
+"""Cost of turning one batched step's ALE grayscale frames into the report's 64×64 vectors:
 TorchRL's ToTensorImage → Resize → FlattenObservation against LinearResize.
 
     bash .ci/venv python benchmarks/frame_resize_cost.py

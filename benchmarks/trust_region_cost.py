@@ -1,10 +1,10 @@
-"""Cost of one trust-region step on the seed's Atari policy, as a multiple of one
+"""Cost of one trust-region step on the report's Atari policy, as a multiple of one
 forward+backward of the surrogate (issue 4's target: at most 15).
 
     bash .ci/venv python benchmarks/trust_region_cost.py
     bash .ci/venv python benchmarks/trust_region_cost.py --batch 2000 --repeats 2
 
-The policy is the seed's (§4.2.3): flattened 64×64 grayscale frames → 64 units (tanh)
+The policy is the report's (§4.2.3): flattened 64×64 grayscale frames → 64 units (tanh)
 → softmax over 4 actions, 262,468 parameters. Each timing is the median of
 ``--repeats``; the batch's observations are random pixels in [0, 1]. Writes
 benchmarks/results/trust_region_cost.{json,md}. One torch thread unless ``--threads``.
@@ -102,7 +102,7 @@ def main() -> None:
         "ratio": ratio,
     }
     table = (
-        f"Trust-region step on the seed's policy ({n_params:,} parameters), batch "
+        f"Trust-region step on the report's policy ({n_params:,} parameters), batch "
         f"{args.batch:,}, {args.threads} torch thread(s), median of {args.repeats}. "
         f"{result['date']}, {result['machine']}, torch {torch.__version__}.\n\n"
         "| forward+backward of the surrogate | one trust-region step "

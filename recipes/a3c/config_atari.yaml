@@ -1,4 +1,4 @@
-# A3C on Breakout with the seed's setup (§4.2.3): 64×64 grayscale frames, flattened (ALE
+# A3C on Breakout with the report's setup (§4.2.3): 64×64 grayscale frames, flattened (ALE
 # grayscale → LinearResize: ToTensorImage → Resize(64, 64) as two matmuls;
 # env.grayscale=transform for RGB →
 # ToTensorImage → GrayScale → Resize), and one 64-unit hidden layer with a softmax.
@@ -17,7 +17,7 @@ collector:
   total_frames: 2000000        # agent steps (each is 4 emulator frames)
 
 model:
-  hidden: [64]                 # the seed's single 64-unit layer
+  hidden: [64]                 # the report's single 64-unit layer
   activation: tanh             # the seed does not say; tanh is our choice
   critic_hidden: [64]
 

@@ -1,5 +1,5 @@
 """A3C: dual averaging with the conditional entropy R_C, from asynchronous workers
-(seed §2.3, eqs. 19-20 and 37-38).
+(report §2.3, eqs. 19-20 and 37-38).
 
 Every worker owns an environment and a TorchRL collector over the *shared* actor. After
 each rollout of ``collector.t_max`` steps it computes n-step returns (TorchRL's GAE with
@@ -21,7 +21,7 @@ one learner.
 
     python recipes/a3c/train.py                                   # CartPole-v1, 2 workers
     python recipes/a3c/train.py variant=dual_averaging
-    python recipes/a3c/train.py --config-name config_atari        # the seed's pixel setup
+    python recipes/a3c/train.py --config-name config_atari        # the report's pixel setup
     python recipes/a3c/train.py backend=ray workers=2
 """
 

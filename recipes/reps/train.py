@@ -1,4 +1,4 @@
-"""REPS: mirror descent with the Shannon divergence D_S, from samples (seed §2.3, eq. 32).
+"""REPS: mirror descent with the Shannon divergence D_S, from samples (report §2.3, eq. 32).
 
 Each iteration collects ``collector.frames_per_batch`` frames with the current policy;
 their state-action distribution is q. It then solves the REPS dual

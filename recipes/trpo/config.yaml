@@ -7,7 +7,7 @@ device: auto                 # auto (CUDA when present, else CPU) | cpu | cuda
 threads: 1                   # torch CPU threads
 
 env:
-  id: CartPole-v1            # any gymnasium id; ALE/... ids get the seed's pixel pipeline
+  id: CartPole-v1            # any gymnasium id; ALE/... ids get the report's pixel pipeline
   num_envs: 8                # copies stepped together in one SyncVectorEnv
   grayscale: emulator        # ALE ids: emulator (ALE renders grayscale) | transform
                              # (RGB frames → TorchRL GrayScale); torchrl_mirror/envs/atari.py

@@ -1,4 +1,4 @@
-# The seed's setup (§4.2.3): ALE/Breakout-v5 grayscale frames (rendered so by ALE) →
+# The report's setup (§4.2.3): ALE/Breakout-v5 grayscale frames (rendered so by ALE) →
 # LinearResize (ToTensorImage → Resize(64, 64) → flatten, as two matmuls) → a 4096-vector
 # (env.grayscale=transform: RGB → ToTensorImage → TorchRL's GrayScale → Resize → flatten);
 # policy: one 64-unit layer and a softmax over the actions (262,468 parameters on
@@ -16,7 +16,7 @@ collector:
   total_frames: 2000000
 
 model:
-  hidden: [64]                 # the seed's single 64-unit layer
+  hidden: [64]                 # the report's single 64-unit layer
   activation: tanh             # the seed does not say; tanh is our choice
   critic_hidden: [64]
 

@@ -1,4 +1,4 @@
-"""The seed's experiment: does the direction of TRPO's KL bound change what the agent learns?
+"""The report's experiment: does the direction of TRPO's KL bound change what the agent learns?
 
 Runs recipes/trpo/train.py with loss.kl_direction=forward (KL(π_old‖π), the TRPO paper)
 and =reverse (KL(π‖π_old), the unified view) over several seeds, then plots, for each

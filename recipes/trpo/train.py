@@ -1,15 +1,15 @@
-"""TRPO: mirror descent with the conditional divergence D_C (seed §4, eqs. 42-43).
+"""TRPO: mirror descent with the conditional divergence D_C (report §4, eqs. 42-43).
 
 Each iteration collects ``collector.frames_per_batch`` frames with the current policy,
 estimates advantages with TorchRL's GAE, takes one trust-region step (natural gradient by
 conjugate gradient, β = √(2δ / sᵀFs), backtracking line search that keeps the mean KL
 within δ), and fits the value network. ``loss.kl_direction`` chooses which KL is bounded:
 ``forward`` KL(π_old‖π) as in the TRPO paper, ``reverse`` KL(π‖π_old) as in the unified
-view (the seed's experiment compares them).
+view (the report's experiment compares them).
 
     python recipes/trpo/train.py                                  # CartPole-v1
     python recipes/trpo/train.py --config-name config_pendulum    # Gaussian policy
-    python recipes/trpo/train.py --config-name config_atari       # the seed's Breakout setup
+    python recipes/trpo/train.py --config-name config_atari       # the report's Breakout setup
     python recipes/trpo/train.py checkpoint.resume=outputs/trpo/<run>/checkpoints
 
 Writes config.yaml, summary.json, learning_curve.png, the logger's files and

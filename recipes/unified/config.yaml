@@ -18,7 +18,7 @@ methods: [reps, trpo_exact, trpo_linearized, da_conditional, da_shannon]
 
 schedule:                    # η_k of the mirror-descent methods (reps, trpo_*): the k-th step
   kind: geometric            # constant | linear | geometric
-  step_size: 1.0             # η_1 (an inverse temperature; the seed's η is 1/step_size)
+  step_size: 1.0             # η_1 (an inverse temperature; the report's η is 1/step_size)
   ratio: 2.0                 # growth factor when kind=geometric
 
 da_schedule:                 # η_k of the dual-averaging methods: the weight of the k-th problem

@@ -21,7 +21,7 @@ def test_stationary_distribution_lies_in_delta(garnet):
 def test_poisson_equation_and_advantage(garnet):
     pi = random_policy(garnet, 1)
     ev = garnet.evaluate(pi)
-    # h = r_π − ρ + P_π h (seed eq. 6) and ⟨ν, h⟩ = 0
+    # h = r_π − ρ + P_π h (report eq. 6) and ⟨ν, h⟩ = 0
     r_pi = (pi * garnet.r).sum(-1)
     rhs = r_pi - ev.rho + garnet.transition_matrix(pi) @ ev.bias
     assert torch.allclose(ev.bias, rhs, atol=1e-10, rtol=0)
@@ -32,7 +32,7 @@ def test_poisson_equation_and_advantage(garnet):
 
 
 def test_lemma_1_performance_difference(garnet):
-    """ρ(π') − ρ(π) = Σ μ_{π'}(x,a) A^π(x,a) (seed eq. 9)."""
+    """ρ(π') − ρ(π) = Σ μ_{π'}(x,a) A^π(x,a) (report eq. 9)."""
     pi, pi_new = random_policy(garnet, 2), random_policy(garnet, 3, concentration=0.3)
     old, new = garnet.evaluate(pi), garnet.evaluate(pi_new)
     lhs = new.rho - old.rho
@@ -42,7 +42,7 @@ def test_lemma_1_performance_difference(garnet):
 
 
 def test_lemma_2_policy_gradient(garnet):
-    """∇_θ ρ(π_θ) = Σ μ ∇log π_θ A^{π_θ} (seed eq. 11), against autograd through ρ."""
+    """∇_θ ρ(π_θ) = Σ μ ∇log π_θ A^{π_θ} (report eq. 11), against autograd through ρ."""
     g = torch.Generator().manual_seed(4)
     theta = torch.randn(garnet.n_states, garnet.n_actions, generator=g, dtype=torch.float64)
     theta.requires_grad_(True)

@@ -1,4 +1,4 @@
-"""The seed's 64×64 grayscale Atari frames, built by the emulator or by TorchRL's
+"""The report's 64×64 grayscale Atari frames, built by the emulator or by TorchRL's
 GrayScale: the same observations, the same spec."""
 
 import numpy as np

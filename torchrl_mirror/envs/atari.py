@@ -1,4 +1,4 @@
-r"""The seed's Atari observation (§4.2.3): a 64×64 grayscale frame, flattened to a
+r"""The report's Atari observation (§4.2.3): a 64×64 grayscale frame, flattened to a
 4096-vector in [0, 1], built in one of two ways (``grayscale=``):
 
 - ``"emulator"`` (the recipes' default): ALE renders grayscale itself
@@ -8,7 +8,7 @@ r"""The seed's Atari observation (§4.2.3): a 64×64 grayscale frame, flattened 
   ``FlattenObservation`` as two matrix products, equal to that chain to float32 rounding
   and 2.2× faster in ``benchmarks/frame_resize_cost.py``.
 - ``"transform"``: ALE's RGB frames through TorchRL's ``ToTensorImage`` → ``GrayScale``
-  → ``Resize(64, 64)`` → ``FlattenObservation``, the seed's description word for word.
+  → ``Resize(64, 64)`` → ``FlattenObservation``, the report's description word for word.
 
 The two agree to within half a grey level: ALE uses the luminance weights of ITU-R 601
 (0.299, 0.587, 0.114), the same as torchvision's ``rgb_to_grayscale`` (0.2989, 0.587,

@@ -1,4 +1,4 @@
-r"""Gymnasium environments for the recipes: fast batched classic control and the seed's
+r"""Gymnasium environments for the recipes: fast batched classic control and the report's
 Atari pipeline (64×64 grayscale, flattened), all as TorchRL envs.
 
 Batching uses ``GymWrapper`` over a gymnasium ``SyncVectorEnv`` with autoreset
@@ -11,7 +11,7 @@ Ids ``finite/RiverSwim-6`` and ``finite/Garnet-20-4-3-s0`` build a
 :class:`~torchrl_mirror.envs.FiniteMDPEnv` (continuing, one-hot observations), whose
 exact model lets a recipe report the exact average reward of its policy.
 
-Atari frames become the seed's 64×64 grayscale 4096-vector in [0, 1] (§4.2.3), with the
+Atari frames become the report's 64×64 grayscale 4096-vector in [0, 1] (§4.2.3), with the
 grayscale done by the emulator (``grayscale="emulator"``, the default) or by TorchRL's
 ``GrayScale`` on RGB frames (``"transform"``); :mod:`torchrl_mirror.envs.atari` has both.
 
@@ -96,7 +96,7 @@ def make_env(
     Observations are under ``"observation"``; ``"episode_reward"`` (RewardSum) tracks
     episodes (there is no StepCounter: nothing reads a step count, and on CartPole it
     cost 4% of the collector's frames/s). Atari ids (``ALE/...``) get the
-    seed's pixel pipeline (``grayscale``: ``"emulator"`` or ``"transform"``, see
+    report's pixel pipeline (``grayscale``: ``"emulator"`` or ``"transform"``, see
     :mod:`torchrl_mirror.envs.atari`) and v5's sticky actions / frame skip unless
     overridden.
     """

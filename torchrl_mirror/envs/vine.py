@@ -4,7 +4,7 @@ tried from each, short rollouts from restored simulator states with common rando
 1. **Trunk.** The policy runs for ``n_states · stride`` steps; every ``stride``-th state
    joins the rollout set, with a snapshot of the simulator (ALE ``cloneState`` with its
    RNG, restored into one emulator per branch; a deep copy of a classic-control env).
-   ALE frames pass through the seed's pipeline (``make_env``'s, from
+   ALE frames pass through the report's pipeline (``make_env``'s, from
    :mod:`torchrl_mirror.envs.atari`, with the same ``grayscale`` mode) before the policy
    sees them.
 2. **Branches.** From each snapshot, every action a is taken once, then the policy for
@@ -143,7 +143,7 @@ class VineSampler:
         return self.n_states * (self.stride + self.n_actions * self.rollout_length)
 
     def _observe(self, raw: np.ndarray) -> np.ndarray:
-        """Observations as the policy sees them: float32, and for ALE the seed's 64×64
+        """Observations as the policy sees them: float32, and for ALE the report's 64×64
         pipeline applied to the raw frames ([B, 210, 160] or [B, 210, 160, 3])."""
         if not self.atari:
             return np.asarray(raw, dtype=np.float32)

@@ -1,7 +1,7 @@
 """The unified view on known finite MDPs: exact evaluation, LP optimum, and exact mirror
 descent / dual averaging steps (float64 torch).
 
-See ``docs/theory.md`` for the map from the seed's equations to these functions.
+See ``docs/theory.md`` for the map from the report's equations to these functions.
 """
 
 from torchrl_mirror.exact.mdp import FiniteMDP, LPSolution, PolicyEvaluation

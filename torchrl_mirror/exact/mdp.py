@@ -2,9 +2,9 @@ r"""Finite average-reward MDPs with a known model.
 
 A :class:`FiniteMDP` holds a transition tensor ``P[x, a, y] = P(y | x, a)`` and a reward
 table ``r[x, a]`` in float64. It evaluates any stationary policy exactly (stationary
-distribution, average reward and bias from the Poisson equation, seed eqs. 1–8) and
+distribution, average reward and bias from the Poisson equation, report eqs. 1–8) and
 solves the average-reward linear program over the polytope Δ of stationary state-action
-distributions (seed eqs. 3–4) with scipy's HiGHS.
+distributions (report eqs. 3–4) with scipy's HiGHS.
 
 Everything is a torch tensor so that autograd can differentiate the exact average reward
 with respect to a policy (seed Lemma 2, eq. 11).
@@ -54,13 +54,13 @@ class PolicyEvaluation:
     r"""Exact average-reward evaluation of one stationary policy.
 
     Attributes:
-        rho: average reward ρ(π) = ⟨μ_π, r⟩ (seed eq. 2), a 0-d tensor.
+        rho: average reward ρ(π) = ⟨μ_π, r⟩ (report eq. 2), a 0-d tensor.
         mu: stationary state-action distribution μ_π = ν_π π, shape [X, A].
         nu: stationary state distribution ν_π, shape [X].
-        bias: the bias (average-reward value) h = V^π of seed eq. 5, normalised so that
+        bias: the bias (average-reward value) h = V^π of report eq. 5, normalised so that
             ⟨ν_π, h⟩ = 0, shape [X].
-        q: Q^π(x, a) = r(x, a) − ρ + Σ_y P(y|x, a) h(y) (seed eq. 7), shape [X, A].
-        advantage: A^π = Q^π − h (seed eq. 8), shape [X, A].
+        q: Q^π(x, a) = r(x, a) − ρ + Σ_y P(y|x, a) h(y) (report eq. 7), shape [X, A].
+        advantage: A^π = Q^π − h (report eq. 8), shape [X, A].
     """
 
     rho: torch.Tensor
@@ -73,7 +73,7 @@ class PolicyEvaluation:
 
 @dataclass(frozen=True)
 class LPSolution:
-    r"""Optimum of the average-reward linear program max_{μ∈Δ} ⟨μ, r⟩ (seed eq. 4).
+    r"""Optimum of the average-reward linear program max_{μ∈Δ} ⟨μ, r⟩ (report eq. 4).
 
     Attributes:
         rho: optimal average reward ρ*, recomputed by exact evaluation of ``pi``.
@@ -290,7 +290,7 @@ class FiniteMDP:
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         r"""Solve the average-reward Poisson equation for ``pi`` under a per-state reward.
 
-        h + ρ·1 = reward + P_π h,  ⟨ν_π, h⟩ = 0 (seed eq. 6), with ν_π the stationary
+        h + ρ·1 = reward + P_π h,  ⟨ν_π, h⟩ = 0 (report eq. 6), with ν_π the stationary
         distribution. Differentiable in ``pi`` and ``reward``.
 
         Returns:
@@ -327,7 +327,7 @@ class FiniteMDP:
         return self.solve_poisson(pi, (pi * self.r).sum(-1))[0]
 
     def evaluate(self, pi: torch.Tensor) -> PolicyEvaluation:
-        r"""Exact average-reward evaluation of a stationary policy (seed eqs. 1–8).
+        r"""Exact average-reward evaluation of a stationary policy (report eqs. 1–8).
 
         Differentiable in ``pi`` (used for Lemma 2).
 
@@ -350,12 +350,12 @@ class FiniteMDP:
         )
 
     def average_reward(self, pi: torch.Tensor) -> torch.Tensor:
-        """ρ(π) (seed eq. 2). Differentiable in ``pi``."""
+        """ρ(π) (report eq. 2). Differentiable in ``pi``."""
         return self.evaluate(pi).rho
 
     # ------------------------------------------------------------------ optimum
     def solve(self) -> LPSolution:
-        r"""Solve max_{μ∈Δ} ⟨μ, r⟩ (seed eq. 4) and its dual with scipy's HiGHS.
+        r"""Solve max_{μ∈Δ} ⟨μ, r⟩ (report eq. 4) and its dual with scipy's HiGHS.
 
         Primal: max ⟨μ, r⟩ s.t. Σ_b μ(y, b) = Σ_{x,a} P(y|x, a) μ(x, a), Σ μ = 1, μ ≥ 0.
         Dual (Puterman §8.8): min ρ s.t. ρ + V(x) ≥ r(x, a) + Σ_y P(y|x, a) V(y).

@@ -1,6 +1,6 @@
 r"""The regularizers and Bregman divergences of the unified view, on tabular μ.
 
-Seed eqs. 28–31 (Neu, Jonsson & Gómez 2017, §3):
+Report eqs. 28–31 (Neu, Jonsson & Gómez 2017, §3):
 
 * R_S(μ) = Σ_{x,a} μ(x,a) log μ(x,a) — negative Shannon entropy of μ (eq. 28);
 * R_C(μ) = Σ_{x,a} μ(x,a) log π_μ(a|x) = −E_{x∼ν_μ}[H(π_μ(·|x))] — negative conditional
@@ -47,27 +47,27 @@ def policy_of(mu: torch.Tensor) -> torch.Tensor:
 
 
 def shannon_regularizer(mu: torch.Tensor) -> torch.Tensor:
-    r"""R_S(μ) = Σ μ log μ (seed eq. 28)."""
+    r"""R_S(μ) = Σ μ log μ (report eq. 28)."""
     return torch.xlogy(mu, mu).sum()
 
 
 def conditional_regularizer(mu: torch.Tensor) -> torch.Tensor:
-    r"""R_C(μ) = Σ μ log π_μ = −E_{x∼ν_μ} H(π_μ(·|x)) (seed eq. 29)."""
+    r"""R_C(μ) = Σ μ log π_μ = −E_{x∼ν_μ} H(π_μ(·|x)) (report eq. 29)."""
     return torch.xlogy(mu, policy_of(mu)).sum()
 
 
 def shannon_divergence(mu: torch.Tensor, mu_ref: torch.Tensor) -> torch.Tensor:
-    r"""D_S(μ‖μ') = Σ μ log(μ/μ') (seed eq. 30); +inf if μ is not absolutely continuous
+    r"""D_S(μ‖μ') = Σ μ log(μ/μ') (report eq. 30); +inf if μ is not absolutely continuous
     with respect to μ'."""
     return (torch.xlogy(mu, mu) - torch.xlogy(mu, mu_ref)).sum()
 
 
 def conditional_divergence(mu: torch.Tensor, mu_ref: torch.Tensor) -> torch.Tensor:
-    r"""D_C(μ‖μ') = Σ_x ν_μ(x) KL(π_μ(·|x) ‖ π_μ'(·|x)) (seed eq. 31)."""
+    r"""D_C(μ‖μ') = Σ_x ν_μ(x) KL(π_μ(·|x) ‖ π_μ'(·|x)) (report eq. 31)."""
     return (torch.xlogy(mu, policy_of(mu)) - torch.xlogy(mu, policy_of(mu_ref))).sum()
 
 
-# The seed's names.
+# The report's names.
 R_S = shannon_regularizer
 R_C = conditional_regularizer
 D_S = shannon_divergence

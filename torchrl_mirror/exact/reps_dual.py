@@ -1,7 +1,7 @@
 r"""The exact REPS step: mirror descent on Δ with the Shannon divergence D_S.
 
-The step μ_{k+1} = argmax_{μ∈Δ} ρ(μ) − D_S(μ‖q)/η (seed eq. 32, with η the step size,
-the inverse of the seed's regularization weight) has the closed form
+The step μ_{k+1} = argmax_{μ∈Δ} ρ(μ) − D_S(μ‖q)/η (report eq. 32, with η the step size,
+the inverse of the report's regularization weight) has the closed form
 
     μ_{k+1}(x,a) ∝ q(x,a) exp(η δ_{V*}(x,a)),   δ_V(x,a) = r(x,a) + Σ_y P(y|x,a) V(y) − V(x),
 

@@ -1,6 +1,6 @@
 r"""The exact conditional-entropy step: an average-reward soft Bellman fixed point.
 
-Mirror descent with D_C (exact TRPO, seed eq. 35) and dual averaging with R_C (exact
+Mirror descent with D_C (exact TRPO, report eq. 35) and dual averaging with R_C (exact
 A3C, eqs. 37–38) both solve
 
     max_{μ∈Δ} ρ(μ) − (1/η) D_C(μ ‖ μ_p)

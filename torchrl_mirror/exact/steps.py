@@ -1,7 +1,7 @@
 r"""One exact step of mirror descent or dual averaging on a known finite MDP.
 
-Mirror descent (seed eq. 24): μ_{k+1} = argmax_{μ∈Δ} ρ(μ) − D(μ‖μ_k)/η.
-Dual averaging (seed eq. 27; ρ is linear, so its averaged gradient is r):
+Mirror descent (report eq. 24): μ_{k+1} = argmax_{μ∈Δ} ρ(μ) − D(μ‖μ_k)/η.
+Dual averaging (report eq. 27; ρ is linear, so its averaged gradient is r):
 μ_{k+1} = argmax_{μ∈Δ} ρ(μ) − R(μ)/η_k.
 
 * ``mirror_descent_step(..., "shannon")``: exact REPS (eq. 32), via
@@ -15,7 +15,7 @@ Dual averaging (seed eq. 27; ρ is linear, so its averaged gradient is r):
 * ``dual_averaging_step(..., "shannon")``: DA with R_S, :func:`solve_reps_dual` with a
   uniform q.
 
-Here η is the *step size* (an inverse temperature): the seed's η in eqs. 32–36 is 1/η.
+Here η is the *step size* (an inverse temperature): the report's η in eqs. 32–36 is 1/η.
 
 Example:
     >>> from torchrl_mirror.exact import FiniteMDP
@@ -71,7 +71,7 @@ def _checked_implied_policy(
 
 
 def linearized_step(mdp: FiniteMDP, pi: torch.Tensor, step_size: float) -> torch.Tensor:
-    r"""π_{k+1}(a|x) ∝ π_k(a|x) exp(η A^{π_k}(x,a)) (seed eq. 36 with its η = 1/step_size).
+    r"""π_{k+1}(a|x) ∝ π_k(a|x) exp(η A^{π_k}(x,a)) (report eq. 36 with its η = 1/step_size).
 
     Mirror descent with D_C where the new ν is replaced by the old ν_k: the MDP-E
     experts update (Even-Dar, Kakade & Mansour 2009), tabular natural policy gradient.
@@ -89,7 +89,7 @@ def mirror_descent_step(
     divergence: str = "conditional",
     linearized: bool = False,
 ) -> torch.Tensor:
-    r"""One exact mirror-descent step from policy ``pi`` (seed eq. 24).
+    r"""One exact mirror-descent step from policy ``pi`` (report eq. 24).
 
     Args:
         mdp: the known MDP.
@@ -121,7 +121,7 @@ def mirror_descent_step(
 def dual_averaging_step(
     mdp: FiniteMDP, step_size: float, regularizer: str = "conditional"
 ) -> torch.Tensor:
-    r"""The regularized optimum argmax_{μ∈Δ} ρ(μ) − R(μ)/η (seed eq. 27).
+    r"""The regularized optimum argmax_{μ∈Δ} ρ(μ) − R(μ)/η (report eq. 27).
 
     Args:
         mdp: the known MDP.

@@ -1,6 +1,6 @@
 r"""The conditional divergence D_C as a TorchRL LossModule (the TRPO / MDPO penalty).
 
-D_C(μ‖μ') = Σ_x ν(x) KL(π(·|x) ‖ π'(·|x)) (seed eq. 31), estimated on the batch's states
+D_C(μ‖μ') = Σ_x ν(x) KL(π(·|x) ‖ π'(·|x)) (report eq. 31), estimated on the batch's states
 between the current policy π_θ and the behaviour policy π_old that collected the batch,
 rebuilt from the distribution parameters stored in the batch:
 

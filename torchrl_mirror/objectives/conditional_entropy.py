@@ -1,6 +1,6 @@
 r"""The conditional-entropy regularizer R_C as a TorchRL LossModule.
 
-R_C(μ) = Σ μ log π_μ = −E_{x∼ν}[H(π(·|x))] (seed eq. 29). A3C maximises ρ − β R_C
+R_C(μ) = Σ μ log π_μ = −E_{x∼ν}[H(π(·|x))] (report eq. 29). A3C maximises ρ − β R_C
 (eqs. 19–20, 37), i.e. adds the entropy bonus β H; as a loss to minimise this module
 returns ``loss_conditional_entropy = β · R̂_C = −β · mean_i H(π(·|x_i))``.
 

@@ -102,9 +102,9 @@ class SurrogateExtras(NamedTuple):
 def importance_weighted_surrogate(
     log_prob: torch.Tensor, behaviour_log_prob: torch.Tensor, advantage: torch.Tensor
 ) -> tuple[torch.Tensor, SurrogateExtras]:
-    r"""Per-example surrogate π_θ(a|s)/q(a|s) · Â(s, a) (seed eq. 43).
+    r"""Per-example surrogate π_θ(a|s)/q(a|s) · Â(s, a) (report eq. 43).
 
-    Its gradient at θ = θ_old is the policy gradient of Lemma 2 (seed eq. 11).
+    Its gradient at θ = θ_old is the policy gradient of Lemma 2 (report eq. 11).
 
     Args:
         log_prob: log π_θ(a_i|s_i), with gradient.

@@ -1,6 +1,6 @@
 r"""The Shannon divergence D_S in its sample form: the REPS dual as a LossModule.
 
-Mirror descent with D_S on state-action distributions (seed eq. 32) is REPS. From a batch
+Mirror descent with D_S on state-action distributions (report eq. 32) is REPS. From a batch
 (s_i, a_i, r_i, s'_i) ∼ q its constrained form max ρ s.t. D_S(μ‖q) ≤ ε has the dual
 (Peters, Mülling & Altün 2010; temperature η_P = 1/η):
 

@@ -1,6 +1,6 @@
 r"""The Shannon regularizer R_S on a finite state space, as a TorchRL LossModule.
 
-R_S(μ) = Σ μ log μ (seed eq. 28). For μ = ν π it splits as
+R_S(μ) = Σ μ log μ (report eq. 28). For μ = ν π it splits as
 R_S(μ) = Σ_x ν(x) log ν(x) + R_C(μ): the negative entropy of the state distribution plus
 the conditional term. From samples (x_i, ·) ∼ μ this module estimates the first term by
 the plug-in state frequencies ν̂ (which needs a finite state space and the state index

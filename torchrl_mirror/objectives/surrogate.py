@@ -1,4 +1,4 @@
-r"""The policy-gradient surrogate (seed eqs. 11, 43) and a critic loss, as LossModules.
+r"""The policy-gradient surrogate (report eqs. 11, 43) and a critic loss, as LossModules.
 
 L(θ) = Ê[π_θ(a|s)/q(a|s) · Â(s, a)], with q the behaviour policy whose log-probability
 the collector stored (``action_log_prob``). At θ = θ_old its gradient is Lemma 2's

@@ -1,4 +1,4 @@
-r"""Dual averaging on a TorchRL policy (seed eqs. 25–27) with the conditional entropy R_C.
+r"""Dual averaging on a TorchRL policy (report eqs. 25–27) with the conditional entropy R_C.
 
 μ_{k+1} = argmax_{μ∈Δ} ρ(μ) − R_C(μ)/η_k. Two modes:
 
