@@ -21,7 +21,7 @@ from collections.abc import Sequence
 
 import torch
 from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule
-from torchrl.data import Categorical, OneHot, TensorSpec
+from torchrl.data import Binary, Categorical, MultiCategorical, MultiOneHot, OneHot, TensorSpec
 from torchrl.modules import (
     MLP,
     IndependentNormal,
@@ -56,6 +56,10 @@ def make_actor(
     policy that cannot serve the spec raises ``ValueError``.
     """
     act = _activation(activation)
+    if isinstance(action_spec, (MultiOneHot, MultiCategorical, Binary)):
+        raise ValueError(f"no policy for the action spec {type(action_spec).__name__}: "
+                         "make_actor serves one discrete action (OneHot, Categorical) or a "
+                         "continuous box")
     discrete = isinstance(action_spec, (OneHot, Categorical))
     if policy not in ("auto", "categorical", "gaussian"):
         raise ValueError(f"policy must be auto, categorical or gaussian, got {policy!r}")

@@ -342,3 +342,52 @@ def test_the_other_updates_round_trip_their_state_to_the_same_next_step(kind):
     assert update2.iteration == 2
     update2.step(batch2(2))
     assert all(torch.equal(a, b) for a, b in zip(after, actor2.parameters(), strict=True))
+
+
+@pytest.mark.parametrize("settings,message", [
+    ({"max_kl": "0.01"}, "max_kl must be a positive finite number, got '0.01'"),
+    ({"cg_iterations": 2.5}, "cg_iterations must be an integer ≥ 1, got 2.5"),
+    ({"cg_damping": None}, "cg_damping must be a finite number ≥ 0, got None"),
+    ({"max_backtracks": True}, "max_backtracks must be an integer ≥ 1, got True"),
+])
+def test_a_bad_setting_is_refused_at_construction_by_name(settings, message):
+    actor = small_actor()
+    with pytest.raises(ValueError) as err:
+        MirrorDescent(SurrogateLoss(actor), ConditionalDivergenceLoss(actor), **settings)
+    assert str(err.value) == message
+
+
+def test_the_wrong_loss_is_named_and_a_bool_step_refused():
+    actor = small_actor()
+    with pytest.raises(TypeError, match="divergence must be a ConditionalDivergenceLoss, "
+                                        "got ConditionalEntropyLoss"):
+        MirrorDescent(SurrogateLoss(actor), ConditionalEntropyLoss(actor))
+    with pytest.raises(TypeError, match="entropy must be a ConditionalEntropyLoss"):
+        DualAveraging(SurrogateLoss(actor), ConditionalDivergenceLoss(actor))
+    da = DualAveraging(SurrogateLoss(actor), ConditionalEntropyLoss(actor))
+    with pytest.raises(ValueError, match="step must be an integer ≥ 1, got True"):
+        da.step(random_batch(actor), step=True)
+
+
+def test_proximal_minibatches_read_advantages_estimated_once_on_the_whole_batch():
+    from torchrl.collectors import Collector
+    from torchrl.modules import ValueOperator
+
+    from torchrl_mirror.envs import FiniteMDPEnv
+
+    mdp = FiniteMDP.garnet(6, 3, branching=2, seed=3)
+    actor = tabular_actor(random_logits(mdp, 0))
+    critic = ValueOperator(torch.nn.Linear(6, 1), in_keys=["observation"])
+    surrogate = SurrogateLoss(actor, critic)
+    surrogate.make_value_estimator(gamma=0.9, lmbda=0.95)
+    collector = Collector(FiniteMDPEnv(mdp, batch_size=[4], seed=0), actor,
+                          frames_per_batch=256, total_frames=256,
+                          auto_register_policy_transforms=False)
+    batch = next(iter(collector))
+    collector.shutdown()
+    calls = []
+    surrogate.value_estimator.register_forward_hook(lambda *args: calls.append(args[1][0].shape))
+    update = MirrorDescent(surrogate, ConditionalDivergenceLoss(actor), mode="proximal",
+                           epochs=2, minibatch_size=32)
+    update.step(batch)
+    assert calls == [batch.shape]  # once, on the [envs, time] trajectories, not per minibatch

@@ -139,3 +139,21 @@ def test_a_trainer_checkpoint_restores_policy_critic_and_both_optimizers_bit_for
     restored = [*actor2.parameters(), *critic2.parameters()]
     assert all(torch.equal(a, b) for a, b in zip(after, restored, strict=True))
     collector2.shutdown()
+
+
+def test_loading_a_stepper_keeps_this_runs_settings():
+    _, _, surrogate, stepper, trainer, collector = _stepper_parts()
+    stepper.step(trainer, next(iter(collector)))
+    saved = stepper.state_dict()
+    collector.shutdown()
+    _, _, surrogate2, stepper2, _, collector2 = _stepper_parts(seed=1)
+    surrogate2.make_value_estimator(gamma=0.7, lmbda=0.8)  # this run's γ, λ
+    stepper2.critic_loss.coeff.fill_(0.5)
+    stepper2.load_state_dict(saved)
+    assert surrogate2.value_estimator.gamma.item() == pytest.approx(0.7)
+    assert stepper2.critic_loss.coeff.item() == 0.5
+    assert stepper2.mirror_descent.iteration == 1
+    collector2.shutdown()
+    with pytest.raises(ValueError, match="critic_steps must be an integer ≥ 1, got 0"):
+        MirrorDescentStepper(stepper.mirror_descent, critic_loss=stepper.critic_loss,
+                             critic_optimizer=stepper.critic_optimizer, critic_steps=0)

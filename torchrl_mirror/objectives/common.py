@@ -25,6 +25,8 @@ from torchrl.objectives import LossModule
 __all__ = [
     "REDUCTIONS",
     "check_positive",
+    "check_positive_int",
+    "check_non_negative",
     "check_reduction",
     "reduce",
     "distribution_class_of",
@@ -39,11 +41,31 @@ _DISCRETE_SPECS = (Categorical, OneHot, MultiOneHot, MultiCategorical, Binary)
 
 
 def check_positive(name: str, value: float | torch.Tensor) -> float:
-    """Return ``value`` as a float, raising ``ValueError`` naming ``name`` unless > 0."""
+    """Return ``value`` as a float, raising ``ValueError`` naming ``name`` unless it is a
+    number > 0 (a string, a bool or ``None`` is refused, not converted)."""
+    if isinstance(value, (str, bool)) or value is None:
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
     number = float(value)
     if not (number > 0 and math.isfinite(number)):
         raise ValueError(f"{name} must be a positive finite number, got {value}")
     return number
+
+
+def check_positive_int(name: str, value) -> int:
+    """Return ``value``, raising ``ValueError`` naming ``name`` unless it is an integer ≥ 1
+    (``2.5``, ``True`` and ``"3"`` are refused)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be an integer ≥ 1, got {value!r}")
+    return value
+
+
+def check_non_negative(name: str, value) -> float:
+    """Return ``value`` as a float, raising ``ValueError`` naming ``name`` unless it is a
+    finite number ≥ 0."""
+    if isinstance(value, (str, bool)) or value is None or not (
+            float(value) >= 0 and math.isfinite(float(value))):
+        raise ValueError(f"{name} must be a finite number ≥ 0, got {value!r}")
+    return float(value)
 
 
 def check_reduction(reduction: str) -> str:

@@ -130,6 +130,16 @@ class _ValueEstimatorMixin:
                 terminated=keys.terminated,
             )
 
+    def with_advantage(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """``tensordict`` itself when it holds the advantage; otherwise a shallow copy
+        with ``advantage`` and ``value_target`` from this loss's value estimator. Call it
+        once per batch before evaluating the loss many times (line searches, epochs of
+        minibatches), so the estimator sees whole trajectories, once. A batch with
+        ``advantage_per_action`` (the all-actions estimator) is returned as it is."""
+        if tensordict.get(self.tensor_keys.advantage_per_action, None) is not None:
+            return tensordict
+        return self._ensure_advantage(tensordict)
+
     def _ensure_advantage(
         self, tensordict: TensorDictBase, key: NestedKey | None = None
     ) -> TensorDictBase:

@@ -36,7 +36,12 @@ from tensordict.utils import NestedKey
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from torchrl_mirror.objectives import REPSDualLoss
-from torchrl_mirror.objectives.common import PolicyLossModule, check_positive
+from torchrl_mirror.objectives.common import (
+    PolicyLossModule,
+    check_non_negative,
+    check_positive,
+    check_positive_int,
+)
 from torchrl_mirror.optim.update import PolicyUpdate
 
 __all__ = ["ClosedForm", "ClosedFormSettings"]
@@ -62,11 +67,12 @@ class ClosedFormSettings:
     min_ess: float = 0.01
 
     def __post_init__(self) -> None:
-        check_positive("dual_iterations", self.dual_iterations)
-        check_positive("fit_lr", self.fit_lr)
-        check_positive("fit_steps", self.fit_steps)
-        check_positive("dual_rounds", self.dual_rounds)
-        if not 0 <= self.min_ess <= 1:
+        self.dual_iterations = check_positive_int("dual_iterations", self.dual_iterations)
+        self.fit_lr = check_positive("fit_lr", self.fit_lr)
+        self.fit_steps = check_positive_int("fit_steps", self.fit_steps)
+        self.dual_rounds = check_positive_int("dual_rounds", self.dual_rounds)
+        self.min_ess = check_non_negative("min_ess", self.min_ess)
+        if not self.min_ess <= 1:
             raise ValueError(f"min_ess must be in [0, 1], got {self.min_ess}")
 
 

@@ -42,7 +42,7 @@ from tensordict import TensorDict, TensorDictBase
 
 from torchrl_mirror.exact.schedules import StepSizeSchedule
 from torchrl_mirror.objectives import ConditionalEntropyLoss, SurrogateLoss
-from torchrl_mirror.objectives.common import check_positive
+from torchrl_mirror.objectives.common import check_positive, check_positive_int
 from torchrl_mirror.optim.state import load_optimizer_state
 
 __all__ = ["DualAveraging", "DA_MODES"]
@@ -81,6 +81,12 @@ class DualAveraging:
     ) -> None:
         if mode not in DA_MODES:
             raise ValueError(f"mode must be one of {DA_MODES}, got {mode!r}")
+        if not isinstance(surrogate, SurrogateLoss):
+            raise TypeError("DualAveraging: surrogate must be a SurrogateLoss, got "
+                            f"{type(surrogate).__name__}")
+        if not isinstance(entropy, ConditionalEntropyLoss):
+            raise TypeError("DualAveraging: entropy must be a ConditionalEntropyLoss, got "
+                            f"{type(entropy).__name__}")
         params = [p for p in surrogate.actor_network_params.values(True, True) if p.requires_grad]
         if {id(p) for p in params} != {
             id(p) for p in entropy.actor_network_params.values(True, True) if p.requires_grad
@@ -89,7 +95,7 @@ class DualAveraging:
         self.mode = mode
         self.surrogate, self.entropy = surrogate, entropy
         self.schedule = schedule or StepSizeSchedule("linear", 1.0)
-        self.inner_steps = int(check_positive("inner_steps", inner_steps))
+        self.inner_steps = check_positive_int("inner_steps", inner_steps)
         self.optimizer = optimizer or torch.optim.RMSprop(
             params, lr=check_positive("lr", lr), alpha=0.99, eps=1e-5
         )
@@ -105,12 +111,13 @@ class DualAveraging:
         asynchronous workers that share one policy pass the count they share. ``None``
         takes this object's own next count, ``iteration + 1``.
         """
-        if step is not None and not (isinstance(step, int) and step >= 1):
-            raise ValueError(f"step must be an integer ≥ 1, got {step!r}")
+        if step is not None:
+            check_positive_int("step", step)
         self.iteration = self.iteration + 1 if step is None else step
         if self.mode == "fix":
             self.entropy.coeff.fill_(1.0 / self.schedule(self.iteration))
         steps = 1 if self.mode == "a3c" else self.inner_steps
+        batch = self.surrogate.with_advantage(batch)  # once, not once per inner step
         for _ in range(steps):
             out_s, out_e = self.surrogate(batch), self.entropy(batch)
             loss = out_s["loss_surrogate"] + out_e["loss_conditional_entropy"]
@@ -144,5 +151,7 @@ class DualAveraging:
         if state["mode"] != self.mode:
             raise ValueError(f"state_dict is for mode {state['mode']!r}, not {self.mode!r}")
         self.iteration = int(state["iteration"])
-        self.entropy.coeff.fill_(state["entropy_coeff"])
+        # the entropy coefficient is a setting (a3c: β from the constructor) or follows
+        # from the schedule and the iteration (fix: set at the start of every step), so
+        # "entropy_coeff" in the state is a record, not restored
         load_optimizer_state(self.optimizer, state["optimizer"])

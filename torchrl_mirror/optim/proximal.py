@@ -30,7 +30,8 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, SurrogateLoss
-from torchrl_mirror.objectives.common import check_positive
+from torchrl_mirror.objectives.common import check_positive, check_positive_int
+from torchrl_mirror.optim.trust_region import _check_losses
 from torchrl_mirror.optim.update import PolicyUpdate, actor_parameters, minibatches
 
 __all__ = ["Proximal", "ProximalSettings"]
@@ -53,10 +54,12 @@ class ProximalSettings:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        check_positive("lr", self.lr)
-        check_positive("epochs", self.epochs)
+        self.lr = check_positive("lr", self.lr)
+        self.epochs = check_positive_int("epochs", self.epochs)
         if self.minibatch_size is not None:
-            check_positive("minibatch_size", self.minibatch_size)
+            self.minibatch_size = check_positive_int("minibatch_size", self.minibatch_size)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ValueError(f"seed must be an integer, got {self.seed!r}")
 
 
 class Proximal(PolicyUpdate):
@@ -78,6 +81,7 @@ class Proximal(PolicyUpdate):
 
     def __init__(self, surrogate: SurrogateLoss, divergence: ConditionalDivergenceLoss, *,
                  optimizer: torch.optim.Optimizer | None = None, **settings) -> None:
+        _check_losses("Proximal", surrogate, divergence)
         params = actor_parameters(surrogate)
         if {id(p) for p in params} != {id(p) for p in actor_parameters(divergence)}:
             raise ValueError("surrogate and divergence must be losses of the same actor")
@@ -87,6 +91,8 @@ class Proximal(PolicyUpdate):
         self.surrogate, self.divergence = surrogate, divergence
 
     def _step(self, batch: TensorDictBase) -> TensorDict:
+        # GAE once, on whole trajectories, before the batch is shuffled into minibatches
+        batch = self.surrogate.with_advantage(batch)
         with torch.no_grad():
             before = self.surrogate.per_example(batch)[0].mean().item()
         last = torch.tensor(float("nan"))

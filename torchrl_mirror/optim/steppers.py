@@ -46,6 +46,7 @@ from tensordict import TensorDictBase
 from torchrl.trainers import OptimizationStepper
 
 from torchrl_mirror.objectives import CriticLoss
+from torchrl_mirror.objectives.common import check_positive_int
 from torchrl_mirror.optim.dual_averaging import DualAveraging
 from torchrl_mirror.optim.mirror_descent import MirrorDescent
 from torchrl_mirror.optim.state import load_optimizer_state
@@ -74,7 +75,7 @@ class _PolicyStepper(OptimizationStepper):
             raise ValueError("give critic_loss and critic_optimizer together, or neither")
         self.policy_optimizer = policy_optimizer
         self.critic_loss, self.critic_optimizer = critic_loss, critic_optimizer
-        self.critic_steps = int(critic_steps)
+        self.critic_steps = check_positive_int("critic_steps", critic_steps)
 
     @property
     def surrogate(self):
@@ -104,9 +105,13 @@ class _PolicyStepper(OptimizationStepper):
         return info.apply(lambda t: t.float())
 
     def _modules(self) -> dict[str, torch.nn.Module]:
-        modules = {"policy_loss": self.surrogate}  # the actor's weights (and the critic's)
-        if self.critic_loss is not None:
-            modules["critic_loss"] = self.critic_loss
+        """The networks whose weights are state (the losses' coefficients and the value
+        estimator's γ, λ are settings and stay as constructed)."""
+        modules = {"actor": self.surrogate.actor_network}
+        critic = (self.critic_loss.critic_network if self.critic_loss is not None
+                  else self.surrogate.critic_network)
+        if critic is not None:
+            modules["critic"] = critic
         return modules
 
     def state_dict(self) -> dict[str, Any]:

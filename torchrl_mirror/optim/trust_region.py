@@ -39,7 +39,11 @@ from tensordict import TensorDict, TensorDictBase
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, SurrogateLoss
-from torchrl_mirror.objectives.common import check_positive
+from torchrl_mirror.objectives.common import (
+    check_non_negative,
+    check_positive,
+    check_positive_int,
+)
 from torchrl_mirror.optim.conjugate_gradient import conjugate_gradient
 from torchrl_mirror.optim.fisher import flat_grad, kl_hessian_vector_product
 from torchrl_mirror.optim.update import PolicyUpdate, actor_parameters
@@ -72,15 +76,26 @@ class TrustRegionSettings:
     accept_ratio: float = 0.0
 
     def __post_init__(self) -> None:
-        check_positive("max_kl", self.max_kl)
-        check_positive("cg_iterations", self.cg_iterations)
-        check_positive("max_backtracks", self.max_backtracks)
-        if not (self.cg_damping >= 0 and math.isfinite(self.cg_damping)):
-            raise ValueError(f"cg_damping must be ≥ 0, got {self.cg_damping}")
-        if not 0 < self.backtrack_ratio < 1:
+        self.max_kl = check_positive("max_kl", self.max_kl)
+        self.cg_iterations = check_positive_int("cg_iterations", self.cg_iterations)
+        self.max_backtracks = check_positive_int("max_backtracks", self.max_backtracks)
+        self.cg_damping = check_non_negative("cg_damping", self.cg_damping)
+        self.cg_residual_tol = check_non_negative("cg_residual_tol", self.cg_residual_tol)
+        self.accept_ratio = check_non_negative("accept_ratio", self.accept_ratio)
+        ratio = check_positive("backtrack_ratio", self.backtrack_ratio)
+        if not ratio < 1:
             raise ValueError(f"backtrack_ratio must be in (0, 1), got {self.backtrack_ratio}")
-        if not self.accept_ratio >= 0:
-            raise ValueError(f"accept_ratio must be ≥ 0, got {self.accept_ratio}")
+        self.backtrack_ratio = ratio
+
+
+def _check_losses(name: str, surrogate, divergence) -> None:
+    """A clear error when the losses are not a surrogate and a D_C of one actor."""
+    if not isinstance(surrogate, SurrogateLoss):
+        raise TypeError(f"{name}: surrogate must be a SurrogateLoss, "
+                        f"got {type(surrogate).__name__}")
+    if not isinstance(divergence, ConditionalDivergenceLoss):
+        raise TypeError(f"{name}: divergence must be a ConditionalDivergenceLoss, "
+                        f"got {type(divergence).__name__}")
 
 
 class TrustRegion(PolicyUpdate):
@@ -103,6 +118,7 @@ class TrustRegion(PolicyUpdate):
 
     def __init__(self, surrogate: SurrogateLoss, divergence: ConditionalDivergenceLoss,
                  **settings) -> None:
+        _check_losses("TrustRegion", surrogate, divergence)
         params = actor_parameters(surrogate)
         if {id(p) for p in params} != {id(p) for p in actor_parameters(divergence)}:
             raise ValueError("surrogate and divergence must be losses of the same actor")
@@ -121,6 +137,7 @@ class TrustRegion(PolicyUpdate):
             return surr, kl
 
         # 1. g = ∇ surrogate and the Fisher-vector product at θ_old
+        batch = surrogate.with_advantage(batch)  # GAE once, not once per line-search trial
         surr_value = surrogate.per_example(batch)[0].mean()
         surr_old = surr_value.item()
         g = flat_grad(surr_value, params)

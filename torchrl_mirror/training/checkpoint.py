@@ -88,10 +88,14 @@ def changed_settings(state: dict, cfg, *, report: bool = True) -> dict[str, tupl
     """
     from omegaconf import OmegaConf
 
+    # like with like: the recipes save the config unresolved (interpolations as written)
     saved = _flatten(state.get("config") or {})
-    now = _flatten(OmegaConf.to_container(cfg, resolve=True))
-    changed = {k: (saved.get(k), v) for k, v in now.items()
-               if k != "checkpoint.resume" and k in saved and saved[k] != v}
+    if not saved:  # a checkpoint without its config: nothing to compare
+        return {}
+    now = _flatten(OmegaConf.to_container(cfg, resolve=False))
+    missing = "no such setting"
+    changed = {k: (saved.get(k, missing), v) for k, v in now.items()
+               if k != "checkpoint.resume" and saved.get(k, missing) != v}
     if report:
         for key, (was, value) in changed.items():
             print(f"resume: {key}={value} (the checkpoint had {was})")
