@@ -405,13 +405,18 @@ def _collected(actor, env, with_advantage: bool):
     return batch
 
 
-@pytest.mark.parametrize("name", list(LOSSES))
-def test_selecting_the_in_keys_of_a_collected_batch_gives_the_same_outputs(name):
+def _loss_and_collected_batch(name: str):
+    """The loss ``name`` of LOSSES (with GAE where it estimates) and a collected batch."""
     mdp, env, actor, critic = _finite_env_and_actor()
     loss = LOSSES[name](actor, critic)
     if name in ("surrogate", "critic"):
         loss.make_value_estimator(gamma=0.9, lmbda=0.95)
-    batch = _collected(actor, env, with_advantage=name == "surrogate_no_critic")
+    return loss, _collected(actor, env, with_advantage=name == "surrogate_no_critic")
+
+
+@pytest.mark.parametrize("name", list(LOSSES))
+def test_selecting_the_in_keys_of_a_collected_batch_gives_the_same_outputs(name):
+    loss, batch = _loss_and_collected_batch(name)
     selected = batch.select(*loss.in_keys)  # strict: every declared key is in the batch
     full, only = loss(batch.clone()), loss(selected)
     assert set(only.keys()) == set(loss.out_keys)
@@ -421,11 +426,7 @@ def test_selecting_the_in_keys_of_a_collected_batch_gives_the_same_outputs(name)
 
 @pytest.mark.parametrize("name", list(LOSSES))
 def test_select_out_keys_keeps_only_the_chosen_outputs(name):
-    mdp, env, actor, critic = _finite_env_and_actor()
-    loss = LOSSES[name](actor, critic)
-    if name in ("surrogate", "critic"):
-        loss.make_value_estimator(gamma=0.9, lmbda=0.95)
-    batch = _collected(actor, env, with_advantage=name == "surrogate_no_critic")
+    loss, batch = _loss_and_collected_batch(name)
     every = list(loss.out_keys)
     first_loss = next(k for k in every if k.startswith("loss_"))
     loss.select_out_keys(first_loss)

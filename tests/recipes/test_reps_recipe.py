@@ -71,7 +71,7 @@ def test_river_swim_reaches_the_lp_optimum_within_two_percent(tmp_path):
     rho_final = mdp.evaluate(torch.softmax(logits.double(), -1)).rho.item()
     assert summary["final_eval_return"] == pytest.approx(rho_final, rel=1e-6)
     assert summary["eval_curve"][0][1] < 0.5 * rho_star  # far from ρ* at the start
-    assert 1 - rho_final / rho_star < 0.02
+    assert rho_final > 0.98 * rho_star  # within 2% of the LP optimum
     assert all(row["kl"] <= row["epsilon"] * 1.1 for row in summary["diagnostics"])
 
 
