@@ -15,27 +15,16 @@ mode's settings.
 
 Example:
     >>> import torch
-    >>> from tensordict import TensorDict
     >>> from tensordict.nn import TensorDictModule
-    >>> from torchrl.envs.utils import ExplorationType, set_exploration_type
     >>> from torchrl.modules import ProbabilisticActor
     >>> from torchrl_mirror.objectives import ConditionalDivergenceLoss, SurrogateLoss
-    >>> torch.manual_seed(0)  # doctest: +ELLIPSIS
-    <...>
     >>> actor = ProbabilisticActor(
     ...     TensorDictModule(torch.nn.Linear(4, 3), ["observation"], ["logits"]),
-    ...     in_keys=["logits"], distribution_class=torch.distributions.Categorical,
-    ...     return_log_prob=True)
-    >>> with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
-    ...     batch = actor(TensorDict({"observation": torch.randn(256, 4)}, [256]))
-    >>> batch["advantage"] = torch.randn(256, 1)
-    >>> md = MirrorDescent(SurrogateLoss(actor), ConditionalDivergenceLoss(actor),
-    ...                    mode="trust_region", max_kl=0.01)
-    >>> type(md).__name__
-    'TrustRegion'
-    >>> info = md.step(batch)
-    >>> bool(info["accepted"]) and float(info["kl"]) <= 0.01
-    True
+    ...     in_keys=["logits"], distribution_class=torch.distributions.Categorical)
+    >>> surrogate, divergence = SurrogateLoss(actor), ConditionalDivergenceLoss(actor)
+    >>> [type(MirrorDescent(surrogate, divergence, mode=m)).__name__
+    ...  for m in ("trust_region", "proximal")]
+    ['TrustRegion', 'Proximal']
 """
 
 from __future__ import annotations

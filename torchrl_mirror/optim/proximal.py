@@ -31,8 +31,7 @@ from tensordict import TensorDict, TensorDictBase
 
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, SurrogateLoss
 from torchrl_mirror.objectives.common import check_positive, check_positive_int
-from torchrl_mirror.optim.trust_region import _check_losses
-from torchrl_mirror.optim.update import PolicyUpdate, actor_parameters, minibatches
+from torchrl_mirror.optim.update import PolicyUpdate, check_policy_losses, minibatches
 
 __all__ = ["Proximal", "ProximalSettings"]
 
@@ -81,10 +80,7 @@ class Proximal(PolicyUpdate):
 
     def __init__(self, surrogate: SurrogateLoss, divergence: ConditionalDivergenceLoss, *,
                  optimizer: torch.optim.Optimizer | None = None, **settings) -> None:
-        _check_losses("Proximal", surrogate, divergence)
-        params = actor_parameters(surrogate)
-        if {id(p) for p in params} != {id(p) for p in actor_parameters(divergence)}:
-            raise ValueError("surrogate and divergence must be losses of the same actor")
+        params = check_policy_losses("Proximal", surrogate, divergence)
         config = ProximalSettings(**settings)
         super().__init__(config, params, optimizer or torch.optim.Adam(params, lr=config.lr),
                          seed=config.seed)

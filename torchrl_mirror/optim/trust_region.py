@@ -46,7 +46,7 @@ from torchrl_mirror.objectives.common import (
 )
 from torchrl_mirror.optim.conjugate_gradient import conjugate_gradient
 from torchrl_mirror.optim.fisher import flat_grad, kl_hessian_vector_product
-from torchrl_mirror.optim.update import PolicyUpdate, actor_parameters
+from torchrl_mirror.optim.update import PolicyUpdate, check_policy_losses
 
 __all__ = ["TrustRegion", "TrustRegionSettings", "STATUS"]
 
@@ -88,16 +88,6 @@ class TrustRegionSettings:
         self.backtrack_ratio = ratio
 
 
-def _check_losses(name: str, surrogate, divergence) -> None:
-    """A clear error when the losses are not a surrogate and a D_C of one actor."""
-    if not isinstance(surrogate, SurrogateLoss):
-        raise TypeError(f"{name}: surrogate must be a SurrogateLoss, "
-                        f"got {type(surrogate).__name__}")
-    if not isinstance(divergence, ConditionalDivergenceLoss):
-        raise TypeError(f"{name}: divergence must be a ConditionalDivergenceLoss, "
-                        f"got {type(divergence).__name__}")
-
-
 class TrustRegion(PolicyUpdate):
     """TRPO's step on the actor of ``surrogate`` and ``divergence`` (the same actor).
 
@@ -118,10 +108,7 @@ class TrustRegion(PolicyUpdate):
 
     def __init__(self, surrogate: SurrogateLoss, divergence: ConditionalDivergenceLoss,
                  **settings) -> None:
-        _check_losses("TrustRegion", surrogate, divergence)
-        params = actor_parameters(surrogate)
-        if {id(p) for p in params} != {id(p) for p in actor_parameters(divergence)}:
-            raise ValueError("surrogate and divergence must be losses of the same actor")
+        params = check_policy_losses("TrustRegion", surrogate, divergence)
         super().__init__(TrustRegionSettings(**settings), params)
         self.surrogate, self.divergence = surrogate, divergence
 

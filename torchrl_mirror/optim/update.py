@@ -9,8 +9,7 @@ moves a TorchRL actor's parameters from one batch at a time:
 * ``state_dict()`` / ``load_state_dict()``: the *state* (iteration count, the inner
   optimizer's moments, the minibatch RNG). Settings come from the constructor and stay:
   a resumed run uses the new run's ``max_kl``, ``lr``, ... The saved dict also records
-  the settings (``config``), so :meth:`PolicyUpdate.changed_settings` can say what
-  differs.
+  the settings (``config``), for the record.
 """
 
 from __future__ import annotations
@@ -22,14 +21,31 @@ from dataclasses import asdict
 import torch
 from tensordict import TensorDict, TensorDictBase
 
+from torchrl_mirror.objectives import ConditionalDivergenceLoss, SurrogateLoss
 from torchrl_mirror.optim.state import load_optimizer_state
 
-__all__ = ["PolicyUpdate", "actor_parameters", "minibatches"]
+__all__ = ["PolicyUpdate", "actor_parameters", "check_policy_losses", "minibatches"]
 
 
 def actor_parameters(loss) -> list[torch.nn.Parameter]:
     """The trainable parameters of a policy loss's actor."""
     return [p for p in loss.actor_network_params.values(True, True) if p.requires_grad]
+
+
+def check_policy_losses(name: str, surrogate, divergence) -> list[torch.nn.Parameter]:
+    """The actor's parameters, after checking that ``surrogate`` and ``divergence`` are a
+    :class:`SurrogateLoss` and a :class:`ConditionalDivergenceLoss` of one actor (a clear
+    error naming ``name`` otherwise)."""
+    if not isinstance(surrogate, SurrogateLoss):
+        raise TypeError(f"{name}: surrogate must be a SurrogateLoss, "
+                        f"got {type(surrogate).__name__}")
+    if not isinstance(divergence, ConditionalDivergenceLoss):
+        raise TypeError(f"{name}: divergence must be a ConditionalDivergenceLoss, "
+                        f"got {type(divergence).__name__}")
+    params = actor_parameters(surrogate)
+    if {id(p) for p in params} != {id(p) for p in actor_parameters(divergence)}:
+        raise ValueError("surrogate and divergence must be losses of the same actor")
+    return params
 
 
 def minibatches(batch: TensorDictBase, size: int | None, generator: torch.Generator):
@@ -93,9 +109,3 @@ class PolicyUpdate:
         if state["optimizer"] is not None and self.optimizer is not None:
             load_optimizer_state(self.optimizer, state["optimizer"])
         self._generator.set_state(state["generator"])
-
-    def changed_settings(self, state: dict) -> dict[str, tuple]:
-        """``{setting: (saved, this object's)}`` for each setting that differs from
-        those saved in ``state``."""
-        saved, current = state.get("config", {}), asdict(self.config)
-        return {k: (saved[k], v) for k, v in current.items() if k in saved and saved[k] != v}
