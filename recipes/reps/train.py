@@ -53,10 +53,13 @@ from torchrl_mirror.training import (
     configured_actor,
     fit_critic,
     load_checkpoint,
+    load_runtime_state,
     make_evaluator,
     parameter_checksum,
     resolve_device,
+    rng_state,
     run_recipe,
+    runtime_state,
     save_checkpoint,
 )
 
@@ -148,8 +151,9 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         min_ess=cfg.optim.min_ess,
     )
 
-    # 4. resume: parameters, optimizer state, counters, evaluation curve, RNG
-    frames, iteration, curve, resumed_from, diagnostics = 0, 0, EvalCurve(), None, []
+    # 4. resume: parameters, optimizer state, counters and evaluation curve now; the
+    #    collection's, the evaluation's and the RNG state once they are built (step 6)
+    frames, iteration, curve, resumed_from, diagnostics, state = 0, 0, EvalCurve(), None, [], None
     if cfg.checkpoint.resume is not None:
         state = load_checkpoint(cfg.checkpoint.resume)
         check_same_env(state, cfg)
@@ -164,21 +168,20 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         frames, iteration = state["frames"], state["iteration"]
         curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
         diagnostics = state["diagnostics"]
-        torch.set_rng_state(state["rng"])
         resumed_from = {"frames": frames, "iteration": iteration,
                         "actor_checksum": parameter_checksum(actor)}
         if advantage_form:
             resumed_from["critic_checksum"] = parameter_checksum(value)
-        env.set_seed(cfg.seed + frames)  # a resumed run does not replay the first batches
         check(frames < cfg.collector.total_frames, "collector.total_frames",
               f"the checkpoint is already at {frames} frames")
 
-    def checkpoint() -> None:
+    def checkpoint(runtime: dict) -> None:
         save_checkpoint(run.checkpoints / f"iteration_{iteration:06d}.pt", {
             "frames": frames, "iteration": iteration, "eval_curve": curve.points,
             "diagnostics": diagnostics, "actor": actor.state_dict(),
             "dual": dual.state_dict(), "mirror_descent": reps.state_dict(),
-            "rng": torch.get_rng_state(), "config": OmegaConf.to_container(cfg),
+            "runtime": runtime,  # envs, pending observations, RNG: an exact resume
+            "config": OmegaConf.to_container(cfg),
             **({"critic": value.state_dict(), "critic_optimizer": critic_optim.state_dict()}
                if advantage_form else {}),
         })
@@ -198,6 +201,9 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         total_frames=cfg.collector.total_frames - frames, device=device,
         auto_register_policy_transforms=False, track_traj_ids=False,
     )
+    if state is not None:  # the envs, their pending observations and the RNG: exact
+        load_runtime_state(state.get("runtime") or {"rng": state["rng"]},
+                           collector=collector, evaluator=evaluate)
     tracker.start()
 
     # 6. the loop: collect → (returns) → dual by L-BFGS → weighted ML fit → evaluate
@@ -225,7 +231,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         tracker.update(batch.numel(), **postfix)
         frames = tracker.frames
         if cfg.checkpoint.interval and iteration % cfg.checkpoint.interval == 0:
-            checkpoint()
+            checkpoint(runtime_state(collector=collector, evaluator=evaluate))
+    final_runtime = runtime_state(collector=collector)  # before shutdown closes the envs
     collector.shutdown()
 
     # 7. summary.json (with the dual's diagnostics) and the learning curve
@@ -236,7 +243,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
                      relative_gap=(rho_star - tracker.curve.final) / abs(rho_star))
     summary = tracker.finish(
         title=f"REPS (ε = {cfg.loss.epsilon}) on {cfg.env.id}", **extra)
-    checkpoint()
+    final_runtime |= {"evaluator": evaluate.state_dict(), "rng": rng_state()}  # after it
+    checkpoint(final_runtime)
     print(f"final eval return {summary['final_eval_return']:.4g} "
           f"(best {summary['best_eval_return']:.4g}) after {frames} frames; "
           f"run folder {run.path}")

@@ -44,11 +44,14 @@ from torchrl_mirror.training import (
     env_options,
     fit_critic,
     load_checkpoint,
+    load_runtime_state,
     make_evaluator,
     make_ray_collector,
     parameter_checksum,
     resolve_device,
+    rng_state,
     run_recipe,
+    runtime_state,
     save_checkpoint,
 )
 
@@ -116,8 +119,9 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     )
     critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.optim.critic_lr, fused=True)
 
-    # 5. resume: parameters, optimizer states, counters, evaluation curve, RNG
-    frames, iteration, curve, resumed_from, behaviour = 0, 0, EvalCurve(), None, []
+    # 5. resume: parameters, optimizer states, counters and evaluation curve now; the
+    #    collection's, the evaluation's and the RNG state once they are built (step 7)
+    frames, iteration, curve, resumed_from, behaviour, state = 0, 0, EvalCurve(), None, [], None
     if cfg.checkpoint.resume is not None:
         state = load_checkpoint(cfg.checkpoint.resume)
         check_same_env(state, cfg)
@@ -129,19 +133,19 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         frames, iteration = state["frames"], state["iteration"]
         curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
         behaviour = state.get("behaviour", [])
-        torch.set_rng_state(state["rng"])
         resumed_from = {"frames": frames, "iteration": iteration,
                         "actor_checksum": parameter_checksum(actor)}
         check(frames < cfg.collector.total_frames, "collector.total_frames",
               f"the checkpoint is already at {frames} frames")
 
-    def checkpoint() -> None:
+    def checkpoint(runtime: dict) -> None:
         save_checkpoint(run.checkpoints / f"iteration_{iteration:06d}.pt", {
             "frames": frames, "iteration": iteration, "eval_curve": curve.points,
             "behaviour": behaviour,
             "actor": actor.state_dict(), "critic": critic.state_dict(),
             "critic_optimizer": critic_optim.state_dict(),
-            "mirror_descent": trpo.state_dict(), "rng": torch.get_rng_state(),
+            "mirror_descent": trpo.state_dict(),
+            "runtime": runtime,  # envs, pending observations, RNG: an exact resume
             "config": OmegaConf.to_container(cfg),
         })
 
@@ -177,19 +181,34 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             auto_register_policy_transforms=False, track_traj_ids=False,
         )
         batches = iter(collector)
+    evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
+                              seed=cfg.seed + 10_000, device=device, policy=cfg.eval.policy,
+                              **env_options(cfg))
     tracker = Tracker(
         run, algorithm=f"trpo ({cfg.loss.kl_direction} KL"
         + (", vine)" if cfg.sampling == "vine" else ")"),
-        env_id=cfg.env.id, total_frames=cfg.collector.total_frames,
-        evaluate=make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
-                                seed=cfg.seed + 10_000, device=device,
-                                policy=cfg.eval.policy, **env_options(cfg)),
+        env_id=cfg.env.id, total_frames=cfg.collector.total_frames, evaluate=evaluate,
         eval_interval=cfg.eval.interval_frames, logger_backend=cfg.logger.backend,
         frames=frames, curve=curve,
     )
+
+    # 7. the run's runtime state: what the next batch and evaluation depend on (the Ray
+    #    workers' envs live in their processes and are left out)
+    local = collector if cfg.collector.backend == "local" else None
+    sampler = vine if cfg.sampling == "vine" else None
+
+    def runtime() -> dict:
+        return runtime_state(collector=local, sampler=sampler, evaluator=evaluate)
+
+    if state is not None:
+        load_runtime_state(state.get("runtime") or {"rng": state["rng"]}, collector=local,
+                           sampler=sampler, evaluator=evaluate)  # the RNG last
+        if cfg.collector.backend == "ray":
+            print("resume: the Ray workers start new episodes (their envs are not in the "
+                  "checkpoint)")
     tracker.start()
 
-    # 7. the loop: collect → GAE → trust-region step → critic fit → evaluate → checkpoint
+    # 8. the loop: collect → GAE → trust-region step → critic fit → evaluate → checkpoint
     for batch in batches:
         new_frames = vine.last_frames if cfg.sampling == "vine" else batch.numel()
         iteration += 1
@@ -221,18 +240,20 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
                      ("kl", "surrogate_after", "backtracks", "accepted", "cg_residual")}
                     | {"policy_entropy": entropy})
         if cfg.checkpoint.interval and iteration % cfg.checkpoint.interval == 0:
-            checkpoint()
+            checkpoint(runtime())
+    final_runtime = runtime()  # before shutdown closes the envs
     if collector is not None:
         collector.shutdown()
 
-    # 8. summary.json (after the last evaluation) and the learning curve, then the
+    # 9. summary.json (after the last evaluation) and the learning curve, then the
     #    final checkpoint, whose curve then has that evaluation
     summary = tracker.finish(
         title=f"TRPO ({cfg.loss.kl_direction} KL) on {cfg.env.id}",
         resumed_from=resumed_from,
         behaviour=behaviour,  # per iteration: policy entropy, share of each action
     )
-    checkpoint()
+    final_runtime |= {"evaluator": evaluate.state_dict(), "rng": rng_state()}  # after it
+    checkpoint(final_runtime)
     print(f"final eval return {summary['final_eval_return']:.1f} "
           f"(best {summary['best_eval_return']:.1f}) after {frames} frames; "
           f"run folder {run.path}")

@@ -50,6 +50,7 @@ from torchrl_mirror.envs.atari import (
     check_grayscale,
 )
 from torchrl_mirror.envs.gym import check_env_id, is_atari
+from torchrl_mirror.envs.snapshot import gym_env_state, load_gym_env_state
 
 __all__ = ["VineSampler"]
 
@@ -150,15 +151,37 @@ class VineSampler:
         td = TensorDict({"observation": torch.as_tensor(np.asarray(raw))}, [len(raw)])
         return self._pipeline(td)["observation"].numpy()
 
+    def state_dict(self) -> dict:
+        """The sampler's runtime state, for exact resumes: the trunk simulator and its
+        observation, the call count (it seeds the common random numbers) and, for ALE,
+        the branch emulators (the last action that sticky actions repeat survives a
+        ``restoreState``). Settings stay the constructor's."""
+        return {"trunk": gym_env_state(self._trunk), "obs": self._obs.copy(),
+                "calls": self._calls, "last_frames": self.last_frames,
+                "branches": [gym_env_state(env) for env in self._branch_envs]}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Continue from a :meth:`state_dict` of a sampler built with the same settings."""
+        load_gym_env_state(self._trunk, state["trunk"])
+        self._obs, self._calls = state["obs"].copy(), int(state["calls"])
+        self.last_frames = int(state["last_frames"])
+        self._make_branch_envs(len(state["branches"]))
+        for env, saved in zip(self._branch_envs, state["branches"], strict=False):
+            load_gym_env_state(env, saved)
+
+    def _make_branch_envs(self, count: int) -> None:
+        """ALE: emulators for the branches, made once and reused."""
+        while len(self._branch_envs) < count:
+            env = gym.make(self.env_id, **self._make_kwargs)
+            env.reset(seed=self.seed + len(self._branch_envs) + 1)
+            self._branch_envs.append(env)
+
     def _branches(self, snapshots: list[_Snapshot]) -> list[gym.Env]:
         """N·A simulators, each branch of state i restored from snapshot i."""
         A = self.n_actions
         if not self.atari:
             return [snapshots[i].restore() for i in range(len(snapshots)) for _ in range(A)]
-        while len(self._branch_envs) < len(snapshots) * A:
-            env = gym.make(self.env_id, **self._make_kwargs)
-            env.reset(seed=self.seed + len(self._branch_envs) + 1)
-            self._branch_envs.append(env)
+        self._make_branch_envs(len(snapshots) * A)
         return [snapshots[j // A].restore(into=env)
                 for j, env in enumerate(self._branch_envs[: len(snapshots) * A])]
 

@@ -18,12 +18,21 @@ from torchrl_mirror.training.cli import ConfigError, check, compose_config, run_
 from torchrl_mirror.training.critic import fit_critic
 from torchrl_mirror.training.evaluation import (
     EVAL_POLICIES,
+    Evaluator,
     episode_returns,
     evaluate_policy,
     exact_average_reward,
     make_evaluator,
 )
 from torchrl_mirror.training.ray_collector import make_ray_collector
+from torchrl_mirror.training.resume import (
+    collector_state,
+    load_collector_state,
+    load_rng_state,
+    load_runtime_state,
+    rng_state,
+    runtime_state,
+)
 from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve, frames_to_threshold
 from torchrl_mirror.training.tracker import LOGGER_BACKENDS, Tracker
@@ -46,6 +55,13 @@ __all__ = [
     "episode_returns",
     "exact_average_reward",
     "make_evaluator",
+    "Evaluator",
+    "runtime_state",
+    "load_runtime_state",
+    "rng_state",
+    "load_rng_state",
+    "collector_state",
+    "load_collector_state",
     "EvalCurve",
     "frames_to_threshold",
     "Tracker",

@@ -3,13 +3,15 @@ mode) by default, or the sampled policy."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import torch
 from tensordict.nn import TensorDictModule
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-__all__ = ["EVAL_POLICIES", "episode_returns", "evaluate_policy", "exact_average_reward",
-           "make_evaluator"]
+__all__ = ["EVAL_POLICIES", "Evaluator", "episode_returns", "evaluate_policy",
+           "exact_average_reward", "make_evaluator"]
 
 EVAL_POLICIES = {"mode": ExplorationType.DETERMINISTIC, "sample": ExplorationType.RANDOM}
 
@@ -65,8 +67,38 @@ def exact_average_reward(actor: TensorDictModule, mdp) -> float:
     return mdp.evaluate(torch.softmax(logits["logits"].double().cpu(), -1)).rho.item()
 
 
+class Evaluator:
+    """A run's evaluation: ``evaluator()`` is the current policy's mean return (or exact
+    ρ(π)). Its environments are seeded once and then continue from one evaluation to the
+    next (each starts new episodes from where the last left the envs' RNG), so their
+    state is part of a run: ``state_dict()`` / ``load_state_dict()`` carry it
+    (:func:`~torchrl_mirror.envs.snapshot.env_state`), for exact resumes.
+
+    Args:
+        evaluate: returns the mean return of the current policy.
+        env: the evaluation env ``evaluate`` steps, if any.
+    """
+
+    def __init__(self, evaluate: Callable[[], float], env: EnvBase | None = None) -> None:
+        self._evaluate, self.env = evaluate, env
+
+    def __call__(self) -> float:
+        return self._evaluate()
+
+    def state_dict(self) -> dict:
+        from torchrl_mirror.envs.snapshot import env_state
+
+        return {} if self.env is None else {"env": env_state(self.env)}
+
+    def load_state_dict(self, state: dict) -> None:
+        from torchrl_mirror.envs.snapshot import load_env_state
+
+        if self.env is not None and "env" in state:
+            load_env_state(self.env, state["env"])
+
+
 def make_evaluator(actor: TensorDictModule, env_id: str, episodes: int, max_steps: int,
-                   seed: int, device="cpu", policy: str = "mode", **env_options):
+                   seed: int, device="cpu", policy: str = "mode", **env_options) -> Evaluator:
     """The recipes' evaluation: on ``finite/...`` ids the exact average reward ρ(π);
     otherwise the mean return of the deterministic (``policy="mode"``, the protocol's) or
     sampled (``"sample"``) policy over ``episodes`` separate envs seeded ``seed`` (the
@@ -76,6 +108,6 @@ def make_evaluator(actor: TensorDictModule, env_id: str, episodes: int, max_step
 
     if is_finite(env_id):
         mdp = parse_finite_id(env_id)
-        return lambda: exact_average_reward(actor, mdp)
+        return Evaluator(lambda: exact_average_reward(actor, mdp))
     eval_env = make_env(env_id, episodes, seed=seed, device=device, **env_options)
-    return lambda: evaluate_policy(actor, eval_env, max_steps, policy)
+    return Evaluator(lambda: evaluate_policy(actor, eval_env, max_steps, policy), eval_env)

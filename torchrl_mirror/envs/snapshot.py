@@ -1,0 +1,217 @@
+r"""The runtime state of an environment, as a picklable value: what the next step of each
+copy depends on, so that a checkpoint can carry it and a resumed run continue the same
+episodes with the same random numbers.
+
+TorchRL's ``env.state_dict()`` holds the transforms' buffers, not the simulator (its
+collectors say so: "runtime environment state is not generally serializable"). These
+functions take the simulator too, for the envs the recipes build:
+
+- a ``TransformedEnv``: its base env's state and the transforms' ``state_dict()``;
+- a ``GymWrapper`` over a gymnasium ``SyncVectorEnv`` or a single gymnasium env: for each
+  copy, every wrapper layer's attributes (a classic-control env's physical state and its
+  ``np_random``, ``TimeLimit``'s step count, ...) and, for ALE games, the emulator's
+  ``cloneState(include_rng=True)`` (the RAM, the frame counters, the sticky-action RNG)
+  plus the last action that sticky actions repeat, which ALE's state leaves out (found
+  by trial, see ``_sticky_action``); the vector env's last observations and flags;
+- a :class:`~torchrl_mirror.envs.FiniteMDPEnv`: its generator (its state lives in the
+  tensordict the collector carries).
+
+Another env class raises ``TypeError`` naming it; register a pair of functions for it with
+``env_state.register(MyEnv)`` and ``load_env_state.register(MyEnv)``
+(:func:`functools.singledispatch`).
+
+Example:
+    >>> import torch
+    >>> from torchrl_mirror.envs import make_env
+    >>> env = make_env("CartPole-v1", num_envs=2, seed=0)
+    >>> start = env.reset()
+    >>> saved = env_state(env)                   # the simulators at this moment
+    >>> def steps():                             # 100 random steps, resets included
+    ...     torch.manual_seed(0)
+    ...     return env.rollout(100, auto_reset=False, tensordict=start.clone(),
+    ...                        break_when_any_done=False)["next", "observation"]
+    >>> first = steps()
+    >>> load_env_state(env, saved)               # back to that moment
+    >>> torch.equal(steps(), first)
+    True
+"""
+
+from __future__ import annotations
+
+import copy
+from functools import singledispatch
+from typing import Any
+
+import gymnasium as gym
+from torchrl.envs import EnvBase, GymWrapper, TransformedEnv
+
+from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
+
+__all__ = ["env_state", "load_env_state", "gym_env_state", "load_gym_env_state"]
+
+# gymnasium SyncVectorEnv attributes that change with each step (the rest are settings,
+# the sub-envs and their constructors, which are not picklable)
+_VECTOR_RUNTIME = ("_env_obs", "_observations", "_rewards", "_terminations", "_truncations",
+                   "_autoreset_envs")
+
+
+def _layers(env: gym.Env) -> list[gym.Env]:
+    """The wrapper chain from the outermost wrapper to the unwrapped env."""
+    layers = [env]
+    while isinstance(layers[-1], gym.Wrapper):
+        layers.append(layers[-1].env)
+    return layers
+
+
+def _copy_attributes(layer: gym.Env, skip: tuple[str, ...]) -> dict[str, Any]:
+    out = {}
+    for name, value in vars(layer).items():
+        if name in skip:
+            continue
+        try:
+            out[name] = copy.deepcopy(value)
+        except Exception as err:
+            raise TypeError(f"env_state: cannot copy {type(layer).__name__}.{name} "
+                            f"({type(value).__name__}: {err})") from None
+    return out
+
+
+_PROBE_FRAMES = 16  # a sticky run this long has probability 0.25**16 ≈ 2e-10
+_FORCE_FRAMES = 64  # ... and one of 64 frames with no fresh action, 0.25**64
+
+
+def _force_sticky_action(ale, action) -> None:
+    """Make ``action`` the emulator's last action (ALE's private ``m_player_a_action``):
+    act it for 64 frames, so it has been taken afresh at least once (every sticky frame
+    keeps the last action). The caller restores the emulator state afterwards."""
+    for _ in range(_FORCE_FRAMES):
+        ale.act(action)
+
+
+def _sticky_action(ale, saved) -> int | None:
+    """ALE's last action, which ``cloneState`` leaves out (ale-py 0.12.1 serializes the
+    machine and its RNG, not ``m_player_a_action``, and has no getter), found by trial:
+    from ``saved`` the true last action and each candidate are run for 16 frames of
+    NOOP; a candidate whose every frame matches the truth's (the whole serialized
+    machine) acts like it in any future, since a sticky frame repeats the last action
+    whatever is submitted and the first fresh frame ends its influence. The emulator is
+    left as it was: ``saved``, with the found action as its last. ``None`` without sticky
+    actions."""
+    if ale.getFloat("repeat_action_probability") == 0:
+        return None
+    actions = list(ale.getMinimalActionSet())
+    noop = actions[0]
+
+    def probe() -> list[bytes]:
+        frames = []
+        for _ in range(_PROBE_FRAMES):
+            ale.act(noop)
+            frames.append(ale.cloneState(include_rng=True).serialize())
+        return frames
+
+    truth = probe()  # the live emulator, with its true last action
+    found = None
+    for candidate in actions:
+        _force_sticky_action(ale, candidate)
+        ale.restoreState(saved)
+        if probe() == truth:
+            found = candidate
+            break
+    if found is None:  # cannot happen: the true last action is one of the minimal set
+        raise RuntimeError("env_state: no action reproduces the emulator's next frames")
+    _force_sticky_action(ale, found)
+    ale.restoreState(saved)
+    return found.value
+
+
+def gym_env_state(env: gym.Env) -> list[dict[str, Any]]:
+    """One gymnasium env's runtime state: every layer's attributes (the inner env aside)
+    and, for ALE, the emulator state with its RNG."""
+    state = []
+    for layer in _layers(env):
+        ale = getattr(layer, "ale", None) if not isinstance(layer, gym.Wrapper) else None
+        entry = {"attributes": _copy_attributes(layer, skip=("env", "ale"))}
+        if ale is not None:
+            entry["ale"] = ale.cloneState(include_rng=True)
+            entry["sticky_action"] = _sticky_action(ale, entry["ale"])
+        state.append(entry)
+    return state
+
+
+def load_gym_env_state(env: gym.Env, state: list[dict[str, Any]]) -> None:
+    """Put ``env`` (built like the one saved: same id, same wrappers) in ``state``."""
+    layers = _layers(env)
+    if len(layers) != len(state):
+        raise ValueError(f"load_env_state: the saved env had {len(state)} wrapper layers, "
+                         f"this one has {len(layers)} ({[type(x).__name__ for x in layers]})")
+    for layer, entry in zip(layers, state, strict=True):
+        vars(layer).update(copy.deepcopy(entry["attributes"]))
+        if "ale" in entry:
+            if entry.get("sticky_action") is not None:
+                import ale_py
+
+                _force_sticky_action(layer.ale, ale_py.Action(entry["sticky_action"]))
+            layer.ale.restoreState(entry["ale"])
+
+
+@singledispatch
+def env_state(env: EnvBase) -> dict[str, Any]:
+    """The runtime state of a TorchRL ``env`` (see the module docstring for which envs)."""
+    raise TypeError(f"env_state: no runtime state for {type(env).__name__}; supported: "
+                    "TransformedEnv, GymWrapper (gymnasium env or SyncVectorEnv), "
+                    "FiniteMDPEnv, or register one with env_state.register")
+
+
+@singledispatch
+def load_env_state(env: EnvBase, state: dict[str, Any]) -> None:
+    """Put ``env`` back in a state returned by :func:`env_state` on an env built the same
+    way."""
+    raise TypeError(f"load_env_state: no runtime state for {type(env).__name__}")
+
+
+@env_state.register
+def _(env: TransformedEnv) -> dict[str, Any]:
+    return {"base_env": env_state(env.base_env),
+            "transform": copy.deepcopy(env.transform.state_dict())}
+
+
+@load_env_state.register
+def _(env: TransformedEnv, state: dict[str, Any]) -> None:
+    load_env_state(env.base_env, state["base_env"])
+    env.transform.load_state_dict(state["transform"])
+
+
+@env_state.register
+def _(env: GymWrapper) -> dict[str, Any]:
+    inner = env._env  # TorchRL keeps the wrapped gymnasium env here (torchrl 0.15)
+    if isinstance(inner, gym.vector.SyncVectorEnv):
+        return {"copies": [gym_env_state(copy_) for copy_ in inner.envs],
+                "vector": {name: copy.deepcopy(getattr(inner, name))
+                           for name in _VECTOR_RUNTIME if hasattr(inner, name)}}
+    if isinstance(inner, gym.vector.VectorEnv):
+        raise TypeError(f"env_state: {type(inner).__name__} keeps its copies in other "
+                        "processes; build the env with make_env (a SyncVectorEnv)")
+    return {"copies": [gym_env_state(inner)]}
+
+
+@load_env_state.register
+def _(env: GymWrapper, state: dict[str, Any]) -> None:
+    inner = env._env
+    copies = inner.envs if isinstance(inner, gym.vector.SyncVectorEnv) else [inner]
+    if len(copies) != len(state["copies"]):
+        raise ValueError(f"load_env_state: the saved env had {len(state['copies'])} copies, "
+                         f"this one has {len(copies)} (env.num_envs must match)")
+    for copy_, saved in zip(copies, state["copies"], strict=True):
+        load_gym_env_state(copy_, saved)
+    for name, value in state.get("vector", {}).items():
+        setattr(inner, name, copy.deepcopy(value))
+
+
+@env_state.register
+def _(env: FiniteMDPEnv) -> dict[str, Any]:
+    return {"generator": env._generator.get_state()}
+
+
+@load_env_state.register
+def _(env: FiniteMDPEnv, state: dict[str, Any]) -> None:
+    env._generator.set_state(state["generator"])
