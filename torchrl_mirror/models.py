@@ -4,7 +4,7 @@ r"""Policy and value networks for the recipes, built from an env's specs.
   actions (``OneHotCategorical`` for one-hot action specs, ``Categorical`` for index
   specs) or a diagonal Gaussian with a state-independent log-std for continuous ones.
   ``hidden=(64,)`` on 64×64 frames is the report's policy (§4.2.3): one 64-unit layer and
-  a softmax, 262,468 parameters on Breakout. The seed does not name the activation; we
+  a softmax, 262,468 parameters on Breakout. The report does not name the activation; we
   use tanh by default (``activation=`` changes it).
 * :func:`make_critic` — a ``ValueOperator`` MLP writing ``state_value``.
 

@@ -17,7 +17,7 @@ collector:
 
 model:
   hidden: [64]                 # the report's single 64-unit layer
-  activation: tanh             # the seed does not say; tanh is our choice
+  activation: tanh             # the report does not say; tanh is our choice
   critic_hidden: [64]
 
 loss:

@@ -3,7 +3,7 @@
 Runs recipes/trpo/train.py with loss.kl_direction=forward (KL(π_old‖π), the TRPO paper)
 and =reverse (KL(π‖π_old), the unified view) over several seeds, then plots, for each
 direction, the evaluation return, the policy's mean entropy and the share of each action
-over training (the seed saw the forward direction collapse toward moving left on
+over training (the report saw the forward direction collapse toward moving left on
 Breakout). Writes kl_direction.png and kl_direction.json to --out.
 
     python recipes/trpo/kl_direction.py --seeds 0 1 2 --out outputs/kl_direction/cartpole \\

@@ -64,7 +64,7 @@ def atari_transforms(image_size: int, grayscale: str) -> list[Transform]:
     ``LinearResize`` scales, resizes and flattens them (the frames of ``ToTensorImage(
     shape_tolerant=True) → Resize → FlattenObservation(-2, -1)`` to float32 rounding,
     ``tests/envs/test_linear_resize.py``). ``"transform"`` frames are [..., H, W, 3] and
-    go through TorchRL's transforms as the seed describes them.
+    go through TorchRL's transforms as the report describes them.
 
     Example:
         >>> import torch
