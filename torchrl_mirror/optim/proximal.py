@@ -11,8 +11,11 @@ Example:
     >>> from tensordict.nn import TensorDictModule
     >>> from torchrl.modules import ProbabilisticActor
     >>> from torchrl_mirror.objectives import ConditionalDivergenceLoss, SurrogateLoss
-    >>> actor = ProbabilisticActor(
-    ...     TensorDictModule(torch.nn.Linear(4, 3), ["observation"], ["logits"]),
+    >>> _ = torch.manual_seed(0)
+    >>> layer = torch.nn.Linear(4, 3)
+    >>> _ = torch.nn.init.zeros_(layer.weight), torch.nn.init.zeros_(layer.bias)
+    >>> actor = ProbabilisticActor(  # uniform, as the behaviour policy whose logits are 0
+    ...     TensorDictModule(layer, ["observation"], ["logits"]),
     ...     in_keys=["logits"], distribution_class=torch.distributions.Categorical)
     >>> batch = TensorDict({"observation": torch.randn(64, 4), "logits": torch.zeros(64, 3),
     ...                     "advantage_per_action": torch.randn(64, 3)}, [64])
