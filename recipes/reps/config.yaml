@@ -7,8 +7,11 @@ device: auto                 # auto (CUDA when present, else CPU) | cpu | cuda
 threads: 1                   # torch CPU threads
 
 env:
-  id: CartPole-v1            # gymnasium classic control, or finite/RiverSwim-6, finite/Garnet-...
+  id: CartPole-v1            # gymnasium classic control, ALE/... (config_atari), or
+                             # finite/RiverSwim-6, finite/Garnet-...
   num_envs: 8                # copies stepped together in one SyncVectorEnv
+  grayscale: emulator        # ALE ids: emulator (ALE renders grayscale) | transform
+                             # (RGB frames → TorchRL GrayScale); torchrl_mirror/envs/atari.py
 
 collector:
   frames_per_batch: 4096     # N, the samples of q in each dual

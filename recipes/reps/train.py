@@ -14,6 +14,7 @@ no critic training loop and no learning rate on the dual: V and η_P come from t
     python recipes/reps/train.py                                   # CartPole-v1
     python recipes/reps/train.py --config-name config_pendulum     # Gaussian policy
     python recipes/reps/train.py --config-name config_riverswim    # finite MDP, exact ρ
+    python recipes/reps/train.py --config-name config_atari        # Breakout, 64×64 frames
     python recipes/reps/train.py env.id=finite/Garnet-20-4-3-s0 --config-name config_riverswim
 
 Writes config.yaml, summary.json, learning_curve.png, the logger's files and
@@ -51,6 +52,7 @@ from torchrl_mirror.training import (
     check_common,
     check_same_env,
     configured_actor,
+    env_options,
     fit_critic,
     load_checkpoint,
     load_runtime_state,
@@ -69,8 +71,9 @@ VALUE_KINDS = ("polynomial", "fourier", "mlp", "tabular")
 def check_config(cfg: DictConfig) -> None:
     """Every setting that can be checked before any work, with a message naming it."""
     check_common(cfg)
-    check(not is_atari(cfg.env.id), "env.id", "the REPS recipe has no pixel config; use "
-          "classic control or finite/... ids")
+    check(not is_atari(cfg.env.id) or cfg.loss.form == "advantage", "loss.form",
+          "ALE frames need loss.form=advantage (a V of 4096 inputs fitted by the dual "
+          "fits each batch exactly); see config_atari")
     check(cfg.model.activation in ACTIVATIONS, "model.activation",
           f"one of {sorted(ACTIVATIONS)}, got {cfg.model.activation!r}")
     check(cfg.value.kind in VALUE_KINDS, "value.kind",
@@ -125,7 +128,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     device = resolve_device(cfg.device)
 
     # 1. environments (finite MDPs are evaluated exactly, gym envs on seeded copies)
-    env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device)
+    env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device,
+                   **env_options(cfg))
     obs_dim = env.observation_spec["observation"].shape[-1]
     mdp = env.base_env.mdp if is_finite(cfg.env.id) else None
 
@@ -190,7 +194,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     #    separate envs seeded seed + 10000
     evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
                               seed=cfg.seed + 10_000, device=device,
-                              policy=cfg.eval.policy)
+                              policy=cfg.eval.policy, **env_options(cfg))
 
     tracker = Tracker(run, algorithm="reps", env_id=cfg.env.id,
                       total_frames=cfg.collector.total_frames, evaluate=evaluate,

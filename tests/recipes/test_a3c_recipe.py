@@ -189,7 +189,7 @@ def test_the_command_line_stops_a_bad_setting_with_one_line_status_2_and_no_run_
 
 
 @pytest.mark.slow
-def test_atari_config_runs_the_seed_pixel_policy(tmp_path):
+def test_atari_config_runs_the_reports_pixel_policy(tmp_path):
     proc = run(tmp_path / "run", "--config-name", "config_atari", "collector.total_frames=200",
                "workers=1", "eval.episodes=1", "eval.max_steps=50", timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]

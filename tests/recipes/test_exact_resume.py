@@ -25,7 +25,7 @@ BREAKOUT = ["--config-name", "config_atari", "env.num_envs=2",
             "eval.max_steps=200", "logger.backend=none", "checkpoint.interval=1"]
 RECORDS = {"trpo": "behaviour", "reps": "diagnostics"}  # per-iteration rows in summary.json
 STATE = {"trpo": ("actor", "critic", "critic_optimizer", "mirror_descent"),
-         "reps": ("actor", "dual", "mirror_descent")}
+         "reps": ("actor", "dual", "mirror_descent", "critic", "critic_optimizer")}
 
 
 def _equal(a, b) -> bool:
@@ -49,8 +49,8 @@ def _final(run_dir: Path) -> tuple[dict, dict]:
 def assert_same_run(recipe: str, uninterrupted: Path, resumed: Path) -> None:
     (want, want_summary), (got, got_summary) = _final(uninterrupted), _final(resumed)
     assert got["frames"] == want["frames"] and got["iteration"] == want["iteration"]
-    for key in STATE[recipe]:
-        assert _equal(got[key], want[key]), key
+    for key in STATE[recipe]:  # REPS has a critic in loss.form=advantage only
+        assert (key in got) == (key in want) and _equal(got.get(key), want.get(key)), key
     assert got_summary["eval_curve"] == want_summary["eval_curve"]
     assert got_summary[RECORDS[recipe]] == want_summary[RECORDS[recipe]]
 
@@ -61,7 +61,8 @@ def _checkpoint(run_dir: Path, iteration: int) -> Path:
 
 @pytest.mark.parametrize("recipe,overrides,resume_at", [
     ("trpo", [*CARTPOLE, "collector.total_frames=1024"], 2),
-    ("reps", [*CARTPOLE, "collector.total_frames=768", "optim.dual_rounds=1"], 1),
+    ("reps", [*CARTPOLE, "collector.total_frames=768", "optim.dual_rounds=1",
+              "optim.fit_steps=50"], 1),
     ("trpo", [*CARTPOLE, "sampling=vine", "vine.n_states=8", "vine.rollout_length=10",
               "collector.total_frames=800"], 2),
 ])
@@ -96,6 +97,7 @@ def _cli(recipe: str, run_dir: Path, overrides: list[str]) -> list[str]:
     ("trpo", [*CARTPOLE, "collector.total_frames=1536"], 6, 0),
     ("reps", [*CARTPOLE, "collector.total_frames=1280", "optim.dual_rounds=1"], 5, 1),
     ("trpo", [*BREAKOUT, "collector.total_frames=384"], 6, 2),
+    ("reps", [*BREAKOUT, "collector.total_frames=320", "optim.fit_steps=20"], 5, 3),
 ])
 def test_a_run_killed_at_a_random_moment_and_resumed_ends_as_the_uninterrupted_run(
         tmp_path, recipe, overrides, iterations, seed):

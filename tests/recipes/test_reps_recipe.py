@@ -153,7 +153,8 @@ def test_resume_uses_this_runs_epsilon_not_the_checkpoints(tmp_path):
          "env.id: unknown finite MDP 'finite/RiverSwim'; use finite/RiverSwim-<n> or "
          "finite/Garnet-<states>-<actions>-<branching>-s<seed>"),
         ("env.id=ALE/Breakout-v5",
-         "env.id: the REPS recipe has no pixel config; use classic control or finite/... ids"),
+         "loss.form: ALE frames need loss.form=advantage (a V of 4096 inputs fitted by the "
+         "dual fits each batch exactly); see config_atari"),
         ("loss.next_value=mean", "loss.next_value: sample or state_action_mean, got 'mean'"),
         ("loss.form=returns loss.next_value=state_action_mean",
          "loss.next_value: state_action_mean averages r + γV(s'); it needs loss.form=bellman"),
