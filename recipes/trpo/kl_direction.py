@@ -56,7 +56,7 @@ def load(run_dir: Path) -> dict:
         import torch
 
         latest = sorted((run_dir / "checkpoints").glob("*.pt"))[-1]
-        state = torch.load(latest, map_location="cpu", weights_only=False)
+        state = torch.load(latest, map_location="cpu", weights_only=True)
         returns = [r for _, r in state["eval_curve"]]
         summary = {
             "algorithm": f"trpo ({state['config']['loss']['kl_direction']} KL)",

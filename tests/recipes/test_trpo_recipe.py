@@ -124,6 +124,22 @@ def test_corrupt_checkpoint_is_refused(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+class _Payload:
+    """Unpickling this would run code: a checkpoint must never be read that way."""
+
+    def __reduce__(self):
+        return (Path.touch, (Path("/nonexistent-dir/unpickled"),))
+
+
+def test_a_checkpoint_holding_python_objects_is_refused_unread(tmp_path):
+    bad = tmp_path / "objects.pt"
+    torch.save({"format": "torchrl_mirror.checkpoint/1", "payload": _Payload()}, bad)
+    code, stderr = run_in_process("trpo", tmp_path / "run", f"checkpoint.resume={bad}")
+    assert_one_line_error(
+        code, stderr, f"checkpoint.resume: {str(bad)!r} is not a readable checkpoint (it "
+        "holds Python objects, not only tensors and plain data)", tmp_path / "run")
+
+
 def test_the_command_line_stops_a_bad_setting_with_one_line_status_2_and_no_run_folder(
         tmp_path):
     proc = run(tmp_path / "run", "optim.max_kl=0")

@@ -1,6 +1,7 @@
-r"""The runtime state of an environment, as a picklable value: what the next step of each
-copy depends on, so that a checkpoint can carry it and a resumed run continue the same
-episodes with the same random numbers.
+r"""The runtime state of an environment: what the next step of each copy depends on, so
+that a checkpoint can carry it and a resumed run continue the same episodes with the same
+random numbers. The state is plain data (tensors, numbers, strings, lists, dicts), so
+``torch.load(..., weights_only=True)`` reads it back.
 
 TorchRL's ``env.state_dict()`` holds the transforms' buffers, not the simulator (its
 collectors say so: "runtime environment state is not generally serializable"). These
@@ -9,7 +10,9 @@ functions take the simulator too, for the envs the recipes build:
 - a ``TransformedEnv``: its base env's state and the transforms' ``state_dict()``;
 - a ``GymWrapper`` over a gymnasium ``SyncVectorEnv`` or a single gymnasium env: for each
   copy, every wrapper layer's attributes (a classic-control env's physical state and its
-  ``np_random``, ``TimeLimit``'s step count, ...) and, for ALE games, the emulator's
+  ``np_random``, ``TimeLimit``'s step count, ...; spaces, specs and enums are settings
+  and stay out; an attribute of another type raises ``TypeError`` naming it) and, for
+  ALE games, the emulator's
   ``cloneState(include_rng=True)`` (the RAM, the frame counters, the sticky-action RNG)
   plus the last action that sticky actions repeat, which ALE's state leaves out (found
   by trial, see ``_sticky_action``); the vector env's last observations and flags;
@@ -38,11 +41,12 @@ Example:
 
 from __future__ import annotations
 
-import copy
 from functools import singledispatch
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
+import torch
 from torchrl.envs import EnvBase, GymWrapper, TransformedEnv
 
 from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
@@ -63,16 +67,71 @@ def _layers(env: gym.Env) -> list[gym.Env]:
     return layers
 
 
-def _copy_attributes(layer: gym.Env, skip: tuple[str, ...]) -> dict[str, Any]:
+class _SettingNotStateError(Exception):
+    """Raised inside :func:`_encode` for a value that is part of the env's construction."""
+
+
+def _is_setting(value) -> bool:
+    from enum import Enum
+
+    from gymnasium.envs.registration import EnvSpec
+
+    return isinstance(value, gym.Space | EnvSpec | Enum | gym.Env) or type(value).__name__ in (
+        "ALEInterface",)
+
+
+def _encode(value, where: str):
+    """``value`` as plain data that ``torch.load(weights_only=True)`` reads back: tensors,
+    numbers, strings, lists and dicts. Spaces, specs, enums and inner envs are settings
+    (raise ``_SettingNotStateError``); an unknown object raises ``TypeError`` naming ``where``."""
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    if isinstance(value, np.ndarray):
+        if value.dtype == object:
+            raise TypeError(f"env_state: {where} is an array of Python objects")
+        return {"__ndarray__": torch.from_numpy(np.array(value, copy=True))}
+    if isinstance(value, np.generic):
+        return {"__npscalar__": torch.from_numpy(np.array(value)), "dtype": str(value.dtype)}
+    if isinstance(value, np.random.Generator):
+        return {"__generator__": _encode(value.bit_generator.state, where)}
+    if isinstance(value, list | tuple):
+        items = [_encode(item, f"{where}[{i}]") for i, item in enumerate(value)]
+        return items if isinstance(value, list) else {"__tuple__": items}
+    if isinstance(value, dict) and all(isinstance(key, str) for key in value):
+        return {key: _encode(item, f"{where}.{key}") for key, item in value.items()}
+    if _is_setting(value):
+        raise _SettingNotStateError
+    raise TypeError(f"env_state: cannot save {where} ({type(value).__name__}); register an "
+                    "env_state function for this env")
+
+
+def _decode(value):
+    if isinstance(value, list):
+        return [_decode(item) for item in value]
+    if not isinstance(value, dict):
+        return value
+    if "__ndarray__" in value:
+        return value["__ndarray__"].numpy().copy()
+    if "__npscalar__" in value:
+        return value["__npscalar__"].numpy().astype(value["dtype"])[()]
+    if "__generator__" in value:
+        state = _decode(value["__generator__"])
+        generator = np.random.Generator(getattr(np.random, state["bit_generator"])())
+        generator.bit_generator.state = state
+        return generator
+    if "__tuple__" in value:
+        return tuple(_decode(item) for item in value["__tuple__"])
+    return {key: _decode(item) for key, item in value.items()}
+
+
+def _attributes(layer: gym.Env) -> dict[str, Any]:
+    """The layer's attributes that change as it runs, as plain data (settings left out)."""
     out = {}
     for name, value in vars(layer).items():
-        if name in skip:
-            continue
         try:
-            out[name] = copy.deepcopy(value)
-        except Exception as err:
-            raise TypeError(f"env_state: cannot copy {type(layer).__name__}.{name} "
-                            f"({type(value).__name__}: {err})") from None
+            out[name] = _encode(value, f"{type(layer).__name__}.{name}")
+        except _SettingNotStateError:
+            continue
     return out
 
 
@@ -130,10 +189,11 @@ def gym_env_state(env: gym.Env) -> list[dict[str, Any]]:
     state = []
     for layer in _layers(env):
         ale = getattr(layer, "ale", None) if not isinstance(layer, gym.Wrapper) else None
-        entry = {"attributes": _copy_attributes(layer, skip=("env", "ale"))}
+        entry = {"attributes": _attributes(layer)}
         if ale is not None:
-            entry["ale"] = ale.cloneState(include_rng=True)
-            entry["sticky_action"] = _sticky_action(ale, entry["ale"])
+            saved = ale.cloneState(include_rng=True)
+            entry["sticky_action"] = _sticky_action(ale, saved)
+            entry["ale"] = torch.frombuffer(bytearray(saved.serialize()), dtype=torch.uint8)
         state.append(entry)
     return state
 
@@ -145,13 +205,13 @@ def load_gym_env_state(env: gym.Env, state: list[dict[str, Any]]) -> None:
         raise ValueError(f"load_env_state: the saved env had {len(state)} wrapper layers, "
                          f"this one has {len(layers)} ({[type(x).__name__ for x in layers]})")
     for layer, entry in zip(layers, state, strict=True):
-        vars(layer).update(copy.deepcopy(entry["attributes"]))
+        vars(layer).update(_decode(entry["attributes"]))
         if "ale" in entry:
-            if entry.get("sticky_action") is not None:
-                import ale_py
+            import ale_py
 
+            if entry.get("sticky_action") is not None:
                 _force_sticky_action(layer.ale, ale_py.Action(entry["sticky_action"]))
-            layer.ale.restoreState(entry["ale"])
+            layer.ale.restoreState(ale_py.ALEState(entry["ale"].numpy().tobytes()))
 
 
 @singledispatch
@@ -172,7 +232,8 @@ def load_env_state(env: EnvBase, state: dict[str, Any]) -> None:
 @env_state.register
 def _(env: TransformedEnv) -> dict[str, Any]:
     return {"base_env": env_state(env.base_env),
-            "transform": copy.deepcopy(env.transform.state_dict())}
+            "transform": {key: value.detach().clone()
+                          for key, value in env.transform.state_dict().items()}}
 
 
 @load_env_state.register
@@ -186,7 +247,7 @@ def _(env: GymWrapper) -> dict[str, Any]:
     inner = env._env  # TorchRL keeps the wrapped gymnasium env here (torchrl 0.15)
     if isinstance(inner, gym.vector.SyncVectorEnv):
         return {"copies": [gym_env_state(copy_) for copy_ in inner.envs],
-                "vector": {name: copy.deepcopy(getattr(inner, name))
+                "vector": {name: _encode(getattr(inner, name), f"SyncVectorEnv.{name}")
                            for name in _VECTOR_RUNTIME if hasattr(inner, name)}}
     if isinstance(inner, gym.vector.VectorEnv):
         raise TypeError(f"env_state: {type(inner).__name__} keeps its copies in other "
@@ -204,12 +265,12 @@ def _(env: GymWrapper, state: dict[str, Any]) -> None:
     for copy_, saved in zip(copies, state["copies"], strict=True):
         load_gym_env_state(copy_, saved)
     for name, value in state.get("vector", {}).items():
-        setattr(inner, name, copy.deepcopy(value))
+        setattr(inner, name, _decode(value))
 
 
 @env_state.register
 def _(env: FiniteMDPEnv) -> dict[str, Any]:
-    return {"generator": env._generator.get_state()}
+    return {"generator": env._generator.get_state().clone()}
 
 
 @load_env_state.register

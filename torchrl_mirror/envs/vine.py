@@ -156,14 +156,14 @@ class VineSampler:
         observation, the call count (it seeds the common random numbers) and, for ALE,
         the branch emulators (the last action that sticky actions repeat survives a
         ``restoreState``). Settings stay the constructor's."""
-        return {"trunk": gym_env_state(self._trunk), "obs": self._obs.copy(),
+        return {"trunk": gym_env_state(self._trunk), "obs": torch.from_numpy(self._obs.copy()),
                 "calls": self._calls, "last_frames": self.last_frames,
                 "branches": [gym_env_state(env) for env in self._branch_envs]}
 
     def load_state_dict(self, state: dict) -> None:
         """Continue from a :meth:`state_dict` of a sampler built with the same settings."""
         load_gym_env_state(self._trunk, state["trunk"])
-        self._obs, self._calls = state["obs"].copy(), int(state["calls"])
+        self._obs, self._calls = state["obs"].numpy().copy(), int(state["calls"])
         self.last_frames = int(state["last_frames"])
         self._make_branch_envs(len(state["branches"]))
         for env, saved in zip(self._branch_envs, state["branches"], strict=False):

@@ -24,8 +24,10 @@ def save_checkpoint(path: str | Path, state: dict) -> Path:
 
 
 def load_checkpoint(path: str | Path, setting: str = "checkpoint.resume") -> dict:
-    """Load a checkpoint written by :func:`save_checkpoint`; a missing, foreign or
-    corrupt file raises ``ValueError`` naming ``setting``."""
+    """Load a checkpoint written by :func:`save_checkpoint` with
+    ``torch.load(weights_only=True)``: a file holding anything but tensors and plain data
+    (numbers, strings, lists, dicts) is refused unread. A missing, foreign or corrupt file
+    raises ``ConfigError`` naming ``setting``."""
     from torchrl_mirror.training.cli import ConfigError
 
     path = Path(path)
@@ -36,11 +38,13 @@ def load_checkpoint(path: str | Path, setting: str = "checkpoint.resume") -> dic
         path = candidates[-1]
     if not path.exists():
         raise ConfigError(f"{setting}: no such checkpoint {str(path)!r}")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as err:  # any unpickling failure means a corrupt file
+    try:  # weights_only: tensors and plain data only, so loading runs no code from the file
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # any unpickling failure means a corrupt or foreign file
+        reason = ("it holds Python objects, not only tensors and plain data"
+                  if "Weights only load failed" in str(err) else str(err).splitlines()[0])
         raise ConfigError(
-            f"{setting}: {str(path)!r} is not a readable checkpoint ({err})"
+            f"{setting}: {str(path)!r} is not a readable checkpoint ({reason})"
         ) from None
     if not isinstance(state, dict) or state.get("format") != _FORMAT:
         raise ConfigError(f"{setting}: {str(path)!r} is not a torchrl_mirror checkpoint")

@@ -49,8 +49,12 @@ __all__ = ["rng_state", "load_rng_state", "collector_state", "load_collector_sta
 
 def rng_state() -> dict[str, Any]:
     """Every global generator a run draws from: torch's CPU one, each CUDA device's (once
-    CUDA is initialised), numpy's and Python's."""
-    state = {"torch": torch.get_rng_state(), "numpy": np.random.get_state(),
+    CUDA is initialised), numpy's and Python's, as plain data (``weights_only`` loads
+    it)."""
+    name, keys, position, has_gauss, gauss = np.random.get_state()
+    state = {"torch": torch.get_rng_state(),
+             "numpy": [name, torch.from_numpy(keys.copy()), int(position), int(has_gauss),
+                       float(gauss)],
              "python": random.getstate()}
     if torch.cuda.is_available() and torch.cuda.is_initialized():
         state["cuda"] = torch.cuda.get_rng_state_all()
@@ -64,7 +68,8 @@ def load_rng_state(state: dict[str, Any] | torch.Tensor) -> None:
         torch.set_rng_state(state)
         return
     torch.set_rng_state(state["torch"])
-    np.random.set_state(state["numpy"])
+    name, keys, position, has_gauss, gauss = state["numpy"]
+    np.random.set_state((name, keys.numpy(), position, has_gauss, gauss))
     random.setstate(state["python"])
     if "cuda" in state and torch.cuda.is_available():
         torch.cuda.set_rng_state_all(state["cuda"])
@@ -82,8 +87,10 @@ def _carrier_name(collector) -> str:
 def collector_state(collector) -> dict[str, Any]:
     """A single-process collector's runtime state: its env's simulators and the
     tensordict of the step it will act on next (a copy)."""
-    state = {"env": env_state(collector.env),
-             "carrier": getattr(collector, _carrier_name(collector)).clone()}
+    carrier = getattr(collector, _carrier_name(collector))
+    state = {"env": env_state(collector.env),  # the step as nested dicts of CPU tensors
+             "carrier": carrier.clone().to("cpu").to_dict(),
+             "batch_size": list(carrier.batch_size)}
     if getattr(collector, "track_traj_ids", False):  # the next trajectory id to hand out
         state["traj_pool"] = collector._traj_pool.state_dict()
     return state
@@ -92,7 +99,10 @@ def collector_state(collector) -> dict[str, Any]:
 def load_collector_state(collector, state: dict[str, Any]) -> None:
     """Put a collector built like the saved one back at the saved step."""
     name = _carrier_name(collector)
-    current, saved = getattr(collector, name), state["carrier"]
+    from tensordict import TensorDict
+
+    current = getattr(collector, name)
+    saved = TensorDict.from_dict(state["carrier"], batch_size=state["batch_size"])
     missing = set(current.keys(True, True)) - set(saved.keys(True, True))
     if missing or current.batch_size != saved.batch_size:
         raise ValueError(f"load_collector_state: the saved step (batch "
