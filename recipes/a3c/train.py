@@ -33,7 +33,6 @@ from functools import partial
 from pathlib import Path
 from typing import NoReturn
 
-import ale_py  # noqa: F401  (registers ALE/... envs, also in spawned workers)
 import torch
 import torch.multiprocessing as mp
 from omegaconf import DictConfig, OmegaConf

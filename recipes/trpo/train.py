@@ -22,7 +22,6 @@ import importlib.util
 from functools import partial
 from pathlib import Path
 
-import ale_py  # noqa: F401  (registers ALE/... envs, also in spawned workers)
 import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
