@@ -55,7 +55,10 @@ eval:
   policy: mode               # mode: the deterministic action (the protocol) | sample: π's draw
 
 logger:
-  backend: csv               # csv | tensorboard | none
+  backend: csv               # csv | tensorboard | wandb | mlflow | trackio | none
+                             # (TorchRL's get_logger; those but csv need their package)
+  project: torchrl_mirror    # the wandb / trackio project
+  offline: true              # wandb: write locally, upload later with `wandb sync`
 
 checkpoint:
   interval_frames: 50000     # frames between checkpoints (0: only at the end)

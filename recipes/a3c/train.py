@@ -63,6 +63,7 @@ from torchrl_mirror.training import (
     configured_actor,
     env_options,
     load_checkpoint,
+    logger_options,
     make_evaluator,
     make_ray_collector,
     parameter_checksum,
@@ -286,7 +287,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
                       total_frames=cfg.collector.total_frames,
                       evaluate=evaluate,
                       eval_interval=cfg.eval.interval_frames,
-                      logger_backend=cfg.logger.backend, frames=start_frames, curve=curve)
+                      **logger_options(cfg), frames=start_frames, curve=curve)
     last_checkpoint = start_frames
     try:
         pool.start(paused=True)
@@ -350,7 +351,7 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
     tracker = Tracker(run, algorithm=f"a3c ({cfg.variant}, ray)", env_id=cfg.env.id,
                       total_frames=cfg.collector.total_frames, evaluate=evaluate,
                       eval_interval=cfg.eval.interval_frames,
-                      logger_backend=cfg.logger.backend, frames=start_frames, curve=curve)
+                      **logger_options(cfg), frames=start_frames, curve=curve)
 
     def checkpoint() -> Path:
         return save_state(run, cfg, tracker.frames, tracker.curve,

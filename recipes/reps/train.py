@@ -56,6 +56,7 @@ from torchrl_mirror.training import (
     fit_critic,
     load_checkpoint,
     load_runtime_state,
+    logger_options,
     make_evaluator,
     parameter_checksum,
     resolve_device,
@@ -199,7 +200,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     tracker = Tracker(run, algorithm="reps", env_id=cfg.env.id,
                       total_frames=cfg.collector.total_frames, evaluate=evaluate,
                       eval_interval=cfg.eval.interval_frames,
-                      logger_backend=cfg.logger.backend, frames=frames, curve=curve)
+                      **logger_options(cfg), frames=frames, curve=curve)
     collector = Collector(
         env, actor, frames_per_batch=cfg.collector.frames_per_batch,
         total_frames=cfg.collector.total_frames - frames, device=device,

@@ -44,6 +44,7 @@ from torchrl_mirror.training import (
     fit_critic,
     load_checkpoint,
     load_runtime_state,
+    logger_options,
     make_evaluator,
     make_ray_collector,
     parameter_checksum,
@@ -187,7 +188,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         run, algorithm=f"trpo ({cfg.loss.kl_direction} KL"
         + (", vine)" if cfg.sampling == "vine" else ")"),
         env_id=cfg.env.id, total_frames=cfg.collector.total_frames, evaluate=evaluate,
-        eval_interval=cfg.eval.interval_frames, logger_backend=cfg.logger.backend,
+        eval_interval=cfg.eval.interval_frames, **logger_options(cfg),
         frames=frames, curve=curve,
     )
 

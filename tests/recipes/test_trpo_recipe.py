@@ -235,7 +235,9 @@ def test_tensorboard_logger_records_every_evaluation(tmp_path):
     proc = run(tmp_path / "run", "collector.total_frames=4096", "eval.interval_frames=2048",
                "logger.backend=tensorboard")
     assert proc.returncode == 0, proc.stderr[-2000:]
-    (events,) = (tmp_path / "run").rglob("events.out.tfevents*")
+    files = list((tmp_path / "run").rglob("events.out.tfevents*"))
+    (events,) = [f for f in files if f.parent.name == "trpo"]  # the scalars
+    assert any(f.parent.parent.name == "trpo" for f in files)  # add_hparams' own run
     accumulator = EventAccumulator(str(events.parent))
     accumulator.Reload()
     logged = [(e.step, e.value) for e in accumulator.Scalars("eval/return")]
@@ -246,7 +248,7 @@ def test_tensorboard_logger_records_every_evaluation(tmp_path):
 
 
 @pytest.mark.slow
-def test_vine_on_breakout_takes_a_step_with_the_seed_policy(tmp_path):
+def test_vine_on_breakout_takes_a_step_with_the_reports_policy(tmp_path):
     proc = run(tmp_path / "run", "--config-name", "config_atari", "sampling=vine",
                "vine.n_states=2", "vine.rollout_length=3", "vine.stride=2",
                "collector.frames_per_batch=8", "collector.total_frames=8", "env.num_envs=8",

@@ -12,6 +12,7 @@ from torchrl_mirror.training.checks import (
     check_common,
     configured_actor,
     env_options,
+    logger_options,
     resolve_device,
 )
 from torchrl_mirror.training.cli import ConfigError, check, compose_config, run_recipe
@@ -35,7 +36,12 @@ from torchrl_mirror.training.resume import (
 )
 from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve, frames_to_threshold
-from torchrl_mirror.training.tracker import LOGGER_BACKENDS, Tracker
+from torchrl_mirror.training.tracker import (
+    LOGGER_BACKENDS,
+    Tracker,
+    flat_hparams,
+    make_logger,
+)
 from torchrl_mirror.training.workers import WorkerControl, WorkerError, WorkerPool
 
 __all__ = [
@@ -66,8 +72,11 @@ __all__ = [
     "frames_to_threshold",
     "Tracker",
     "LOGGER_BACKENDS",
+    "flat_hparams",
+    "make_logger",
     "check_common",
     "env_options",
+    "logger_options",
     "resolve_device",
     "configured_actor",
     "fit_critic",

@@ -13,7 +13,7 @@ from torchrl_mirror.envs import check_env_id
 from torchrl_mirror.envs.atari import check_grayscale
 from torchrl_mirror.training.cli import ConfigError, check
 from torchrl_mirror.training.evaluation import EVAL_POLICIES
-from torchrl_mirror.training.tracker import LOGGER_BACKENDS
+from torchrl_mirror.training.tracker import LOGGER_BACKENDS, LOGGER_PACKAGES
 
 __all__ = ["check_common", "env_options", "resolve_device", "configured_actor"]
 
@@ -57,12 +57,13 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
     check(cfg.eval.policy in EVAL_POLICIES, "eval.policy",
           f"one of {sorted(EVAL_POLICIES)}, got {cfg.eval.policy!r}")
     check(cfg.logger.backend in LOGGER_BACKENDS, "logger.backend",
-          f"csv, tensorboard or none, got {cfg.logger.backend!r}")
-    if cfg.logger.backend == "tensorboard":
+          f"one of {list(LOGGER_BACKENDS)}, got {cfg.logger.backend!r}")
+    package = LOGGER_PACKAGES.get(cfg.logger.backend)
+    if package is not None:
         import importlib.util
 
-        check(importlib.util.find_spec("tensorboard") is not None, "logger.backend",
-              "tensorboard is not installed (pip install 'torchrl-mirror[tensorboard]')")
+        check(importlib.util.find_spec(package) is not None, "logger.backend",
+              f"{package} is not installed (pip install 'torchrl-mirror[{package}]')")
     for key in ("interval", "interval_frames"):
         if key in cfg.checkpoint:
             check(cfg.checkpoint[key] >= 0, f"checkpoint.{key}", "must be ≥ 0")
@@ -83,6 +84,25 @@ def env_options(cfg: DictConfig) -> dict:
         {'grayscale': 'emulator'}
     """
     return {"grayscale": cfg.env.grayscale} if "grayscale" in cfg.env else {}
+
+
+def logger_options(cfg: DictConfig) -> dict:
+    """The :class:`~torchrl_mirror.training.Tracker` keywords of ``cfg.logger``: the
+    backend, the wandb / trackio project, wandb's offline mode, and the whole resolved
+    config as the hyperparameters to log.
+
+    Example:
+        >>> from omegaconf import OmegaConf
+        >>> cfg = OmegaConf.create({"seed": 0, "logger": {"backend": "csv"}})
+        >>> logger_options(cfg)["hparams"]
+        {'seed': 0, 'logger': {'backend': 'csv'}}
+    """
+    from omegaconf import OmegaConf
+
+    return {"logger_backend": cfg.logger.backend,
+            "logger_project": cfg.logger.get("project", "torchrl_mirror"),
+            "logger_offline": cfg.logger.get("offline", True),
+            "hparams": OmegaConf.to_container(cfg, resolve=True)}
 
 
 def configured_actor(cfg: DictConfig, obs_dim: int, action_spec):

@@ -32,9 +32,46 @@ from torchrl.record.loggers import get_logger
 from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve
 
-__all__ = ["Tracker", "LOGGER_BACKENDS"]
+__all__ = ["Tracker", "LOGGER_BACKENDS", "LOGGER_PACKAGES", "flat_hparams", "make_logger"]
 
-LOGGER_BACKENDS = ("csv", "tensorboard", "none")
+# every backend of TorchRL's get_logger, and "none"; those other than csv need a package
+LOGGER_BACKENDS = ("csv", "tensorboard", "wandb", "mlflow", "trackio", "none")
+LOGGER_PACKAGES = {"tensorboard": "tensorboard", "wandb": "wandb", "mlflow": "mlflow",
+                   "trackio": "trackio"}
+
+
+def flat_hparams(config: Mapping) -> dict[str, bool | int | float | str]:
+    """A nested config as ``{"optim.max_kl": 0.01, ...}`` with scalar values (lists and
+    ``None`` as text), the form every TorchRL logger's ``log_hparams`` accepts.
+
+    Example:
+        >>> flat_hparams({"optim": {"max_kl": 0.01}, "model": {"hidden": [64, 64]},
+        ...               "checkpoint": {"resume": None}})
+        {'optim.max_kl': 0.01, 'model.hidden': '[64, 64]', 'checkpoint.resume': 'None'}
+    """
+    out: dict[str, bool | int | float | str] = {}
+    for key, value in config.items():
+        if isinstance(value, Mapping):
+            out.update({f"{key}.{k}": v for k, v in flat_hparams(value).items()})
+        else:
+            out[str(key)] = value if isinstance(value, bool | int | float | str) else str(value)
+    return out
+
+
+def make_logger(backend: str, run: RunFolder, experiment: str, *,
+                project: str = "torchrl_mirror", offline: bool = True):
+    """TorchRL's logger for ``backend`` writing under the run folder (``None`` for
+    ``"none"``): ``wandb`` in offline mode unless ``offline=False`` (``wandb sync`` uploads
+    it later), ``mlflow`` with a file store in the run folder, ``project`` naming the
+    wandb / trackio project."""
+    if backend not in LOGGER_BACKENDS:
+        raise ValueError(f"logger.backend: one of {list(LOGGER_BACKENDS)}, got {backend!r}")
+    if backend == "none":
+        return None
+    options = {"wandb_kwargs": {"project": project, "offline": offline},
+               "trackio_kwargs": {"project": project}}
+    name = str(run.path / "mlruns") if backend == "mlflow" else str(run.path)
+    return get_logger(backend, logger_name=name, experiment_name=experiment, **options)
 
 
 class Tracker:
@@ -47,7 +84,10 @@ class Tracker:
         total_frames: the progress bar's total.
         evaluate: returns the mean evaluation return of the current policy.
         eval_interval: frames between evaluations.
-        logger_backend: ``csv``, ``tensorboard`` or ``none``.
+        logger_backend: one of ``LOGGER_BACKENDS`` (TorchRL's, and ``none``).
+        logger_project: the wandb / trackio project.
+        logger_offline: wandb's offline mode (the default: no network needed).
+        hparams: the run's config, logged once as hyperparameters (flattened).
         frames: frames already done (resume).
         curve: evaluation curve so far (resume).
         progress: show a tqdm bar.
@@ -63,20 +103,21 @@ class Tracker:
         evaluate: Callable[[], float],
         eval_interval: int,
         logger_backend: str = "csv",
+        logger_project: str = "torchrl_mirror",
+        logger_offline: bool = True,
+        hparams: Mapping | None = None,
         frames: int = 0,
         curve: EvalCurve | None = None,
         progress: bool = True,
     ) -> None:
-        if logger_backend not in LOGGER_BACKENDS:
-            raise ValueError(f"logger.backend: one of {LOGGER_BACKENDS}, got {logger_backend!r}")
         self.run, self.algorithm, self.env_id = run, algorithm, env_id
         self.total_frames, self.frames, self.start_frames = total_frames, frames, frames
         self.curve = curve if curve is not None else EvalCurve()
         self._evaluate, self.eval_interval = evaluate, eval_interval
-        self.logger = None
-        if logger_backend != "none":
-            self.logger = get_logger(logger_backend, logger_name=str(run.path),
-                                     experiment_name=algorithm.split(" ")[0])
+        self.logger = make_logger(logger_backend, run, algorithm.split(" ")[0],
+                                  project=logger_project, offline=logger_offline)
+        if self.logger is not None and hparams is not None:
+            self.logger.log_hparams(flat_hparams(hparams))
         self.progress = tqdm.tqdm(total=total_frames, initial=frames, unit="frames",
                                   disable=not progress)
         self.train_seconds = 0.0
@@ -161,4 +202,6 @@ class Tracker:
         self.run.write_json("summary.json", summary)
         self.curve.plot(self.run.path / "learning_curve.png",
                         title or f"{self.algorithm} on {self.env_id}")
+        if self.logger is not None:  # flush and finish (a wandb run is finalised here)
+            self.logger.close()
         return summary
