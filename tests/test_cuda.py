@@ -14,6 +14,15 @@ import torch
 
 ROOT = Path(__file__).resolve().parents[1]
 
+def _options_first(*args: str) -> list[str]:
+    """``--config-name NAME`` before the overrides, as Hydra's argparse needs."""
+    args = list(args)
+    if "--config-name" in args:
+        i = args.index("--config-name")
+        return [*args[i:i + 2], *args[:i], *args[i + 2:]]
+    return args
+
+
 pytestmark = [
     pytest.mark.slow,
     pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device"),
@@ -34,9 +43,9 @@ CASES = {
 def test_two_iterations_on_cuda(tmp_path, case):
     recipe = case.split("_")[0]
     proc = subprocess.run(
-        [sys.executable, str(ROOT / "recipes" / recipe / "train.py"), "device=cuda",
-         f"hydra.run.dir={tmp_path / 'run'}", "eval.episodes=2", "logger.backend=none",
-         *CASES[case]],
+        [sys.executable, str(ROOT / "recipes" / recipe / "train.py"),
+         *_options_first("device=cuda", f"hydra.run.dir={tmp_path / 'run'}",
+                         "eval.episodes=2", "logger.backend=none", *CASES[case])],
         capture_output=True, text=True, timeout=600, cwd=ROOT,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]

@@ -63,3 +63,12 @@ logger:
 checkpoint:
   interval_frames: 50000     # frames between checkpoints (0: only at the end)
   resume: null               # a checkpoint file, or a run's checkpoints/ folder
+
+hydra:                       # where a run (and a --multirun sweep) writes its folders
+  job:
+    name: a3c                # --help's title, the log file's name
+  run:
+    dir: outputs/a3c/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/a3c/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}

@@ -62,12 +62,12 @@ from torchrl_mirror.training import (
     check_same_env,
     configured_actor,
     env_options,
+    hydra_main,
     load_checkpoint,
     logger_options,
     make_evaluator,
     make_ray_collector,
     parameter_checksum,
-    run_recipe,
     save_checkpoint,
 )
 
@@ -385,4 +385,4 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
 
 
 if __name__ == "__main__":
-    run_recipe(Path(__file__).parent, "config", check_config, train, recipe_name="a3c")
+    hydra_main(Path(__file__).parent, "config", check_config, train)

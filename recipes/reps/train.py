@@ -54,6 +54,7 @@ from torchrl_mirror.training import (
     configured_actor,
     env_options,
     fit_critic,
+    hydra_main,
     load_checkpoint,
     load_runtime_state,
     logger_options,
@@ -61,7 +62,6 @@ from torchrl_mirror.training import (
     parameter_checksum,
     resolve_device,
     rng_state,
-    run_recipe,
     runtime_state,
     save_checkpoint,
 )
@@ -257,4 +257,4 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
 
 
 if __name__ == "__main__":
-    run_recipe(Path(__file__).parent, "config", check_config, train, recipe_name="reps")
+    hydra_main(Path(__file__).parent, "config", check_config, train)

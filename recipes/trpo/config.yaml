@@ -63,3 +63,12 @@ logger:
 checkpoint:
   interval: 10               # iterations between checkpoints (0: only at the end)
   resume: null               # a checkpoint file, or a run's checkpoints/ folder
+
+hydra:                       # where a run (and a --multirun sweep) writes its folders
+  job:
+    name: trpo                # --help's title, the log file's name
+  run:
+    dir: outputs/trpo/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/trpo/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}

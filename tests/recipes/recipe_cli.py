@@ -71,6 +71,19 @@ def run_in_process(name: str, run_dir: Path, *overrides: str) -> tuple[int, str]
     return code, stderr.getvalue()
 
 
+def options_first(*args: str) -> list[str]:
+    """Hydra's argument order: ``--config-name NAME`` (or ``-cn NAME``) before the
+    ``key=value`` overrides, as argparse needs; the tests' helpers take them anywhere."""
+    args, options, rest = list(args), [], []
+    while args:
+        arg = args.pop(0)
+        if arg in ("--config-name", "-cn") and args:
+            options += [arg, args.pop(0)]
+        else:
+            rest.append(arg)
+    return [*options, *rest]
+
+
 def cli(script: Path, *args: str, timeout: int = 300) -> subprocess.CompletedProcess:
     """The script in a new Python process, from the repository root."""
     return subprocess.run([sys.executable, str(script), *args], capture_output=True,

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from recipe_cli import assert_one_line_error, check_config_error, compose
+from recipe_cli import assert_one_line_error, check_config_error, compose, options_first
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "recipes" / "a3c" / "train.py"
@@ -22,7 +22,8 @@ SMALL = ["eval.episodes=5", "logger.backend=none"]
 
 
 def command(run_dir: Path, *overrides: str) -> list[str]:
-    return [sys.executable, str(SCRIPT), f"hydra.run.dir={run_dir}", *SMALL, *overrides]
+    return [sys.executable, str(SCRIPT),
+            *options_first(f"hydra.run.dir={run_dir}", *SMALL, *overrides)]
 
 
 def run(run_dir: Path, *overrides: str, timeout: int = 300):

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from recipe_cli import ROOT, run_in_process
+from recipe_cli import ROOT, options_first, run_in_process
 
 CARTPOLE = ["env.num_envs=4", "collector.frames_per_batch=256", "eval.interval_frames=256",
             "eval.episodes=3", "eval.max_steps=200", "logger.backend=none",
@@ -89,7 +89,7 @@ def test_a_run_resumed_from_a_checkpoint_ends_as_the_uninterrupted_run(
 
 def _cli(recipe: str, run_dir: Path, overrides: list[str]) -> list[str]:
     return [sys.executable, str(ROOT / "recipes" / recipe / "train.py"),
-            f"hydra.run.dir={run_dir}", *overrides]
+            *options_first(f"hydra.run.dir={run_dir}", *overrides)]
 
 
 @pytest.mark.slow

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from recipe_cli import assert_one_line_error, check_config_error, compose
+from recipe_cli import assert_one_line_error, check_config_error, compose, options_first
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "recipes" / "reps" / "train.py"
@@ -18,8 +18,8 @@ SCRIPT = ROOT / "recipes" / "reps" / "train.py"
 
 def run(run_dir: Path, *overrides: str, timeout: int = 300):
     return subprocess.run(
-        [sys.executable, str(SCRIPT), f"hydra.run.dir={run_dir}", "eval.episodes=5",
-         *overrides],
+        [sys.executable, str(SCRIPT),
+         *options_first(f"hydra.run.dir={run_dir}", "eval.episodes=5", *overrides)],
         capture_output=True, text=True, timeout=timeout, cwd=ROOT,
     )
 

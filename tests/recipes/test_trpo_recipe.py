@@ -9,7 +9,12 @@ from pathlib import Path
 
 import pytest
 import torch
-from recipe_cli import assert_one_line_error, check_config_error, run_in_process
+from recipe_cli import (
+    assert_one_line_error,
+    check_config_error,
+    options_first,
+    run_in_process,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "recipes" / "trpo" / "train.py"
@@ -19,8 +24,8 @@ SMALL = ["env.num_envs=8", "collector.frames_per_batch=1024", "eval.episodes=5",
 
 def run(run_dir: Path, *overrides: str, timeout: int = 300, small: bool = True):
     return subprocess.run(
-        [sys.executable, str(SCRIPT), f"hydra.run.dir={run_dir}", *(SMALL if small else ()),
-         *overrides],
+        [sys.executable, str(SCRIPT), *options_first(
+            f"hydra.run.dir={run_dir}", *(SMALL if small else ()), *overrides)],
         capture_output=True, text=True, timeout=timeout, cwd=ROOT,
     )
 

@@ -15,7 +15,14 @@ from torchrl_mirror.training.checks import (
     logger_options,
     resolve_device,
 )
-from torchrl_mirror.training.cli import ConfigError, check, compose_config, run_recipe
+from torchrl_mirror.training.cli import (
+    ConfigError,
+    check,
+    check_types,
+    compose_config,
+    hydra_main,
+    run_recipe,
+)
 from torchrl_mirror.training.critic import fit_critic
 from torchrl_mirror.training.evaluation import (
     EVAL_POLICIES,
@@ -49,6 +56,8 @@ __all__ = [
     "check",
     "compose_config",
     "run_recipe",
+    "hydra_main",
+    "check_types",
     "make_ray_collector",
     "RunFolder",
     "save_checkpoint",

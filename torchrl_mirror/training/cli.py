@@ -1,6 +1,15 @@
-r"""The recipes' command line: Hydra configs and overrides, one-line errors, no stray folders.
+r"""The recipes' command line: Hydra apps, one-line errors, no stray folders.
 
-``run_recipe`` composes ``config_dir/<config-name>.yaml`` with the command-line overrides
+:func:`hydra_main` makes a recipe script a ``@hydra.main`` app, so Hydra's command line
+works as Hydra users know it: ``--help``, ``--cfg job``, ``-cn NAME``, ``--multirun``
+(with any launcher plugin, e.g. ``hydra/launcher=joblib``) and the override grammar.
+Each job checks its config before any work; a bad setting — a value of the wrong type
+(:func:`check_types`), one the recipe's ``check_config`` refuses, or an override Hydra
+cannot apply — prints one line ``error: <setting>: <problem>``, exits with status 2 and
+removes the job's folder (Hydra creates it first).
+
+:func:`run_recipe` is the same job without Hydra's launcher, for calling a recipe from
+Python (the tests do): it composes ``config_dir/<config-name>.yaml`` with the command-line overrides
 (``key=value``, ``+key=value``; Hydra's grammar, struct mode so a misspelt key is an
 error), checks the config with the recipe's ``check_config`` and only then creates the
 run folder (``hydra.run.dir``, default ``outputs/<recipe>/<date_time>``) and calls the
@@ -26,7 +35,8 @@ from omegaconf.errors import OmegaConfBaseException
 
 from torchrl_mirror.training.run_folder import RunFolder
 
-__all__ = ["ConfigError", "check", "compose_config", "run_recipe"]
+__all__ = ["ConfigError", "check", "check_types", "compose_config", "hydra_main",
+           "run_recipe"]
 
 
 class ConfigError(ValueError):
@@ -37,6 +47,130 @@ def check(condition: bool, setting: str, message: str) -> None:
     """Raise ``ConfigError("<setting>: <message>")`` unless ``condition``."""
     if not condition:
         raise ConfigError(f"{setting}: {message}")
+
+
+def _leaves(tree, prefix: str = ""):
+    if isinstance(tree, dict):
+        for key, value in tree.items():
+            yield from _leaves(value, f"{prefix}.{key}" if prefix else str(key))
+    else:
+        yield prefix, tree
+
+
+def check_types(cfg: DictConfig, reference: DictConfig | dict) -> None:
+    """Raise ``ConfigError`` naming the first setting of ``cfg`` whose value has another
+    type than ``reference``'s (the recipe's ``config.yaml``): a bool for a bool, an
+    integer for an integer, a number for a float, text for text, a list for a list;
+    ``null`` in the reference takes anything.
+
+    Example:
+        >>> from omegaconf import OmegaConf
+        >>> check_types(OmegaConf.create({"seed": "abc"}), {"seed": 0})
+        Traceback (most recent call last):
+        ...
+        torchrl_mirror.training.cli.ConfigError: seed: must be an integer, got 'abc'
+    """
+    if isinstance(reference, DictConfig):
+        reference = OmegaConf.to_container(reference, resolve=False)
+    now = dict(_leaves(OmegaConf.to_container(cfg, resolve=False)))
+    kinds = {bool: ("a boolean", (bool,)), int: ("an integer", (int,)),
+             float: ("a number", (int, float)), str: ("text", (str,)),
+             list: ("a list", (list,))}
+    for key, default in _leaves(reference):
+        if default is None or key not in now or type(default) not in kinds:
+            continue
+        value = now[key]
+        if isinstance(value, str) and "${" in value:  # an interpolation, resolved later
+            continue
+        name, allowed = kinds[type(default)]
+        if not isinstance(value, allowed) or (isinstance(value, bool) and default is not True
+                                               and default is not False):
+            raise ConfigError(f"{key}: must be {name}, got {value!r}")
+
+
+def _reference(config_dir: Path) -> dict:
+    """The recipe's ``config.yaml`` as written: every setting with its default's type."""
+    tree = OmegaConf.to_container(OmegaConf.load(config_dir / "config.yaml"), resolve=False)
+    return {k: v for k, v in tree.items() if k not in ("defaults", "hydra")}
+
+
+def _remove_setup(run_dir: Path, names: Sequence[str]) -> None:
+    """Undo what was written before training (Hydra's ``.hydra/`` and log, our
+    ``config.yaml``), and the folder itself if that leaves it empty; a folder with
+    results, or with files of the user's, keeps them."""
+    if not run_dir.is_dir() or RunFolder(run_dir).has_results():
+        return
+    for name in (*names, "config.yaml"):
+        target = run_dir / name
+        if target.is_dir():
+            shutil.rmtree(target, ignore_errors=True)
+        elif target.exists():
+            target.unlink()
+    if not any(run_dir.iterdir()):
+        run_dir.rmdir()
+
+
+def _job(cfg: DictConfig, run_dir: Path, config_dir: Path,
+         check_config: Callable[[DictConfig], None],
+         train: Callable[[DictConfig, RunFolder], object],
+         setup_files: Sequence[str] = ()) -> object:
+    """Check, then create the run folder and train; on a config error undo the folder's
+    setup (``setup_files``: what Hydra wrote there) and re-raise."""
+    try:
+        check_types(cfg, _reference(config_dir))
+        check_config(cfg)
+        run = RunFolder.create(run_dir, cfg)
+        return train(cfg, run)
+    except (ConfigError, HydraException, OmegaConfBaseException):
+        _remove_setup(run_dir, setup_files)
+        raise
+
+
+class _WithoutJobErrorLine:
+    """``sys.stderr`` minus the line Hydra writes before re-raising a failed job's error
+    ("Error executing job with overrides: [...]"): our one line follows it."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        if text.startswith("Error executing job with overrides:"):
+            return len(text)
+        return self._stream.write(text)
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+def hydra_main(config_dir: str | Path, default_config: str,
+               check_config: Callable[[DictConfig], None],
+               train: Callable[[DictConfig, RunFolder], object]) -> None:
+    """Run the recipe as a ``@hydra.main`` app (see the module docstring); call it from
+    the script's ``if __name__ == "__main__":``."""
+    import os
+
+    import hydra
+    from hydra.core.hydra_config import HydraConfig
+
+    config_dir = Path(config_dir).resolve()
+    # Hydra then raises its errors to us instead of printing a trace and exiting 1
+    os.environ.setdefault("HYDRA_FULL_ERROR", "1")
+
+    @hydra.main(config_path=str(config_dir), config_name=default_config, version_base="1.3")
+    def app(cfg: DictConfig) -> object:
+        hydra_cfg = HydraConfig.get()
+        written = (hydra_cfg.output_subdir or ".hydra", f"{hydra_cfg.job.name}.log")
+        return _job(cfg, Path(hydra_cfg.runtime.output_dir), config_dir, check_config,
+                    train, setup_files=written)
+
+    stderr, sys.stderr = sys.stderr, _WithoutJobErrorLine(sys.stderr)
+    try:
+        app()
+    except (ConfigError, HydraException, OmegaConfBaseException) as err:
+        print(f"error: {_one_line(err)}", file=stderr)
+        raise SystemExit(2) from None
+    finally:
+        sys.stderr = stderr
 
 
 def _parse(argv: Sequence[str], default_name: str) -> tuple[str, list[str]]:
@@ -105,15 +239,12 @@ def run_recipe(
 ) -> object:
     """Compose, check, create the run folder, train. See the module docstring."""
     argv = sys.argv[1:] if argv is None else argv
-    run = None
+    config_dir = Path(config_dir).resolve()
     try:
         name, overrides = _parse(argv, default_config)
         cfg, run_dir = compose_config(config_dir, name, overrides)
-        check_config(cfg)
-        run = RunFolder.create(run_dir or RunFolder.default_path(recipe_name), cfg)
-        return train(cfg, run)
+        return _job(cfg, Path(run_dir or RunFolder.default_path(recipe_name)), config_dir,
+                    check_config, train)
     except (ConfigError, HydraException, OmegaConfBaseException) as err:
-        if run is not None and not run.has_results():
-            shutil.rmtree(run.path, ignore_errors=True)
         print(f"error: {_one_line(err)}", file=sys.stderr)
         raise SystemExit(2) from None
