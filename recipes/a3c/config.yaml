@@ -2,6 +2,10 @@
 #   python recipes/a3c/train.py workers=1 variant=dual_averaging optim.name=adam
 # and choose the run folder with hydra.run.dir=DIR (default outputs/a3c/<date_time>).
 
+defaults:
+  - _self_
+  - override hydra/launcher: joblib  # --multirun: parallel jobs, one per core
+
 seed: 0
 device: cpu                  # the workers and the learner run on the CPU (shared memory)
 threads: 1                   # torch CPU threads of the parent (each worker uses one)

@@ -2,6 +2,10 @@
 #   python recipes/trpo/train.py loss.kl_direction=reverse collector.total_frames=50000
 # and choose the run folder with hydra.run.dir=DIR (default outputs/trpo/<date_time>).
 
+defaults:
+  - _self_
+  - override hydra/launcher: joblib  # --multirun: parallel jobs, one per core
+
 seed: 0
 device: auto                 # auto (CUDA when present, else CPU) | cpu | cuda
 threads: 1                   # torch CPU threads

@@ -1,0 +1,95 @@
+"""The recipes as Hydra apps, called as a Hydra user calls them: --help, --cfg job, -cn,
+--multirun on the joblib launcher, and the one-line errors with no folder left."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from omegaconf import OmegaConf
+from recipe_cli import ROOT, assert_one_line_error, run_in_process
+
+from torchrl_mirror.training import ConfigError, check_types
+
+TRPO = ROOT / "recipes" / "trpo" / "train.py"
+TINY = ["collector.total_frames=1024", "eval.episodes=2", "logger.backend=none"]
+
+
+def _hydra(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(TRPO), *args], capture_output=True, text=True,
+                          timeout=600, cwd=cwd)
+
+
+@pytest.mark.parametrize("value,message", [
+    ("seed: abc", "seed: must be an integer, got 'abc'"),
+    ("total_frames: 1.0e5", "total_frames: must be an integer, got 100000.0"),
+    ("normalize: 1", "normalize: must be a boolean, got 1"),
+    ("max_kl: yes please", "max_kl: must be a number, got 'yes please'"),
+    ("hidden: 64", "hidden: must be a list, got 64"),
+])
+def test_a_value_of_the_wrong_type_is_named(value, message):
+    reference = {"seed": 0, "total_frames": 100, "normalize": True, "max_kl": 0.01,
+                 "hidden": [64], "resume": None}
+    with pytest.raises(ConfigError) as err:
+        check_types(OmegaConf.create({**reference, **OmegaConf.to_container(
+            OmegaConf.create(value))}), reference)
+    assert str(err.value) == message
+
+
+def test_values_of_the_right_type_pass():
+    reference = {"seed": 0, "max_kl": 0.01, "resume": None, "name": "x"}
+    check_types(OmegaConf.create({"seed": 3, "max_kl": 1, "resume": "a/b", "name": "y"}),
+                reference)  # an integer for a float, anything for null
+
+
+def test_a_wrong_type_on_the_command_line_stops_in_process_with_one_line(tmp_path):
+    code, stderr = run_in_process("reps", tmp_path / "run", "seed=abc")
+    assert_one_line_error(code, stderr, "seed: must be an integer, got 'abc'", tmp_path / "run")
+
+
+@pytest.mark.slow
+def test_help_and_cfg_job_with_a_config_name_work_and_write_nothing(tmp_path):
+    help_ = _hydra("--help", cwd=tmp_path)
+    assert help_.returncode == 0 and help_.stdout.startswith("trpo is powered by Hydra.")
+    assert "kl_direction: forward" in help_.stdout
+    shown = _hydra("-cn", "config_pendulum", "--cfg", "job", "optim.max_kl=0.02", cwd=tmp_path)
+    assert shown.returncode == 0, shown.stderr[-2000:]
+    cfg = OmegaConf.create(shown.stdout)
+    assert cfg.env.id == "Pendulum-v1" and cfg.optim.max_kl == 0.02
+    assert list(tmp_path.iterdir()) == []  # no outputs/ folder
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("override,message", [
+    ("seed=abc", "seed: must be an integer, got 'abc'"),
+    ("foo=1", "Could not override 'foo'. To append to your config use +foo=1"),
+    ("optim.max_kl=0", "optim.max_kl: must be > 0, got 0"),
+])
+def test_a_bad_setting_is_one_line_status_2_and_no_folder(tmp_path, override, message):
+    proc = _hydra(f"hydra.run.dir={tmp_path / 'run'}", override, cwd=tmp_path)
+    assert_one_line_error(proc.returncode, proc.stderr, message, tmp_path / "run")
+
+
+@pytest.mark.slow
+def test_a_multirun_on_the_joblib_launcher_writes_one_folder_per_job(tmp_path):
+    sweep = tmp_path / "sweep"
+    proc = _hydra("-m", "seed=0,1", f"hydra.sweep.dir={sweep}", *TINY, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "JoblibLauncher" in OmegaConf.load(sweep / "multirun.yaml").hydra.launcher._target_
+    seeds = [OmegaConf.load(sweep / job / "config.yaml").seed for job in ("0", "1")]
+    curves = [json.loads((sweep / job / "summary.json").read_text())["eval_curve"]
+              for job in ("0", "1")]
+    assert seeds == [0, 1] and curves[0] != curves[1]
+
+
+@pytest.mark.slow
+def test_a_multirun_with_a_bad_job_stops_with_its_one_line_and_removes_its_folder(tmp_path):
+    sweep = tmp_path / "sweep"
+    proc = _hydra("-m", "optim.max_kl=0.01,0", f"hydra.sweep.dir={sweep}", *TINY,
+                  cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1] == "error: optim.max_kl: must be > 0, got 0"
+    assert not (sweep / "1").exists()
