@@ -4,6 +4,7 @@
 
 defaults:
   - _self_
+  - env: cartpole   # env=breakout|cartpole|garnet
   - override hydra/launcher: joblib  # --multirun: parallel jobs, one per core
 
 seed: 0

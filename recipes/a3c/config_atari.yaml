@@ -4,32 +4,8 @@
 # ToTensorImage → GrayScale → Resize), and one 64-unit hidden layer with a softmax.
 #   python recipes/a3c/train.py --config-name config_atari
 #   python recipes/a3c/train.py --config-name config_atari env.id=ALE/SpaceInvaders-v5
+# The same as env=breakout: recipes/a3c/env/breakout.yaml holds the settings.
 defaults:
   - config
+  - override env: breakout
   - _self_
-
-env:
-  id: ALE/Breakout-v5          # v5: frame skip 4, sticky actions 0.25
-  num_envs: 1                  # one emulator per worker, as in the paper
-
-collector:
-  t_max: 5
-  total_frames: 2000000        # agent steps (each is 4 emulator frames)
-
-model:
-  hidden: [64]                 # the report's single 64-unit layer
-  activation: tanh             # the report does not say; tanh is our choice
-  critic_hidden: [64]
-
-optim:
-  max_grad_norm: 40.0          # the A3C paper's clipping
-
-eval:
-  interval_frames: 100000
-  episodes: 4
-  max_steps: 10000
-  policy: sample               # the sampled policy: Breakout waits for FIRE after each lost
-                               # life, and a mode that is not FIRE never serves (docs/trpo.md)
-
-checkpoint:
-  interval_frames: 200000

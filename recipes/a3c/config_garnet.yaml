@@ -3,23 +3,8 @@
 # limit); Neu et al.'s dual averaging lets the regularization 1/η_k vanish.
 #   python recipes/a3c/train.py --config-name config_garnet variant=a3c
 #   python recipes/a3c/train.py --config-name config_garnet variant=dual_averaging
+# The same as env=garnet: recipes/a3c/env/garnet.yaml holds the settings.
 defaults:
   - config
+  - override env: garnet
   - _self_
-
-env:
-  id: finite/Garnet-10-4-2-s0
-  num_envs: 4
-
-collector:
-  total_frames: 200000
-
-model:
-  hidden: []                  # tabular softmax policy
-  critic_hidden: []           # tabular V
-
-loss:
-  gamma: 0.99
-
-eval:
-  interval_frames: 10000

@@ -3,28 +3,8 @@
 # records ρ* (HiGHS) and the relative gap.
 #   python recipes/reps/train.py --config-name config_riverswim
 #   python recipes/reps/train.py --config-name config_riverswim env.id=finite/Garnet-20-4-3-s0
+# The same as env=riverswim: recipes/reps/env/riverswim.yaml holds the settings.
 defaults:
   - config
+  - override env: riverswim
   - _self_
-
-env:
-  id: finite/RiverSwim-6
-  num_envs: 16
-
-collector:
-  frames_per_batch: 4096
-  total_frames: 200000
-
-model:
-  hidden: []                  # tabular softmax policy: logits = W · one_hot(x)
-
-value:
-  kind: tabular
-
-loss:
-  epsilon: 0.5
-  discount: 1.0
-  next_value: state_action_mean   # the empirical model's E[V(s')]: removes the Jensen bias
-
-eval:
-  interval_frames: 4096

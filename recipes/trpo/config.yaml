@@ -4,6 +4,8 @@
 
 defaults:
   - _self_
+  - env: cartpole   # env=breakout|cartpole|pendulum
+  - preset: none   # preset=fast|none
   - override hydra/launcher: joblib  # --multirun: parallel jobs, one per core
 
 seed: 0

@@ -3,17 +3,8 @@
 # config.yaml, for about 2.7× the frames to a stable 475 (docs/trpo.md, "Throughput"):
 #   python recipes/trpo/train.py --config-name config_fast
 # Long-episode envs (Acrobot-v1: 500 steps) need config.yaml's longer per-copy segments.
+# The same as preset=fast: recipes/trpo/preset/fast.yaml holds the settings.
 defaults:
   - config
+  - override preset: fast
   - _self_
-
-env:
-  num_envs: 128
-
-collector:
-  frames_per_batch: 4096
-
-optim:
-  critic_lr: 0.003
-  critic_epochs: 6
-  critic_minibatch: 256

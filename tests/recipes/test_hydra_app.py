@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 from omegaconf import OmegaConf
-from recipe_cli import ROOT, assert_one_line_error, run_in_process
+from recipe_cli import ROOT, assert_one_line_error, compose, run_in_process
 
 from torchrl_mirror.training import ConfigError, check_types
 
@@ -21,6 +21,27 @@ TINY = ["collector.total_frames=1024", "eval.episodes=2", "logger.backend=none"]
 def _hydra(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, str(TRPO), *args], capture_output=True, text=True,
                           timeout=600, cwd=cwd)
+
+
+@pytest.mark.parametrize("recipe,config,group", [
+    ("trpo", "config_atari", "env=breakout"), ("trpo", "config_pendulum", "env=pendulum"),
+    ("trpo", "config_fast", "preset=fast"), ("reps", "config_atari", "env=breakout"),
+    ("reps", "config_pendulum", "env=pendulum"), ("reps", "config_riverswim", "env=riverswim"),
+    ("a3c", "config_atari", "env=breakout"), ("a3c", "config_garnet", "env=garnet"),
+])
+def test_each_named_config_is_its_config_group_option(recipe, config, group):
+    named = OmegaConf.to_container(compose(recipe, config=config))
+    assert named == OmegaConf.to_container(compose(recipe, group))
+    assert named != OmegaConf.to_container(compose(recipe))
+
+
+def test_groups_compose_on_one_line():
+    cfg = compose("trpo", "env=breakout", "loss.kl_direction=reverse", "preset=fast")
+    breakout, fast = compose("trpo", "env=breakout"), compose("trpo", "preset=fast")
+    assert cfg.env.id == "ALE/Breakout-v5" and cfg.model.hidden == breakout.model.hidden
+    assert cfg.env.num_envs == fast.env.num_envs == 128
+    assert cfg.optim.critic_epochs == fast.optim.critic_epochs
+    assert cfg.loss.kl_direction == "reverse"
 
 
 @pytest.mark.parametrize("value,message", [

@@ -1,0 +1,22 @@
+# @package _global_
+# A3C on a known finite MDP, evaluated exactly (ρ(π)), with tabular actor and critic:
+# where the two variants differ. A3C keeps β fixed (and its iteration has no known
+# limit); Neu et al.'s dual averaging lets the regularization 1/η_k vanish.
+#   python recipes/a3c/train.py --config-name config_garnet variant=a3c
+#   python recipes/a3c/train.py --config-name config_garnet variant=dual_averaging
+env:
+  id: finite/Garnet-10-4-2-s0
+  num_envs: 4
+
+collector:
+  total_frames: 200000
+
+model:
+  hidden: []                  # tabular softmax policy
+  critic_hidden: []           # tabular V
+
+loss:
+  gamma: 0.99
+
+eval:
+  interval_frames: 10000

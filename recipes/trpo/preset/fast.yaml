@@ -1,0 +1,16 @@
+# @package _global_
+# TRPO on CartPole-v1 for throughput: 128 copies stepped together, 4,096 frames per
+# iteration (32 steps per copy), a shorter, faster critic fit. About 4× the frames/s of
+# config.yaml, for about 2.7× the frames to a stable 475 (docs/trpo.md, "Throughput"):
+#   python recipes/trpo/train.py --config-name config_fast
+# Long-episode envs (Acrobot-v1: 500 steps) need config.yaml's longer per-copy segments.
+env:
+  num_envs: 128
+
+collector:
+  frames_per_batch: 4096
+
+optim:
+  critic_lr: 0.003
+  critic_epochs: 6
+  critic_minibatch: 256

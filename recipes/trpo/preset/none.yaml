@@ -1,0 +1,2 @@
+# @package _global_
+# no preset: config.yaml's settings
