@@ -1,7 +1,8 @@
 """The report's experiment: does the direction of TRPO's KL bound change what the agent learns?
 
-Runs recipes/trpo/train.py with loss.kl_direction=forward (KL(π_old‖π), the TRPO paper)
-and =reverse (KL(π‖π_old), the unified view) over several seeds, then plots, for each
+Runs recipes/trpo/train.py as one Hydra multirun over loss.kl_direction=forward
+(KL(π_old‖π), the TRPO paper) and =reverse (KL(π‖π_old), the unified view) and several
+seeds, on the recipe's launcher (joblib, one job per core), then plots, for each
 direction, the evaluation return, the policy's mean entropy and the share of each action
 over training (the report saw the forward direction collapse toward moving left on
 Breakout). Writes kl_direction.png and kl_direction.json to --out.
@@ -34,17 +35,16 @@ COLORS = {"forward": "tab:blue", "reverse": "tab:orange"}
 
 
 def run_all(config: str, seeds: list[int], out: Path, overrides: list[str]) -> list[Path]:
-    runs = []
-    for direction in DIRECTIONS:
-        for seed in seeds:
-            run_dir = out / f"{direction}_seed{seed}"
-            cmd = [sys.executable, str(TRAIN), "--config-name", config,
-                   f"hydra.run.dir={run_dir}", f"loss.kl_direction={direction}",
-                   f"seed={seed}", *overrides]
-            print("running", " ".join(cmd[1:]), flush=True)
-            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-            runs.append(run_dir)
-    return runs
+    """One Hydra multirun of train.py over directions × seeds, on the recipe's launcher
+    (joblib: one job per core; pass ``hydra/launcher=ray`` after ``--`` for a Ray
+    cluster). Job folders are ``out/<direction>_seed<seed>``."""
+    cmd = [sys.executable, str(TRAIN), "--config-name", config, "--multirun",
+           f"hydra.sweep.dir={out}", "hydra.sweep.subdir=${loss.kl_direction}_seed${seed}",
+           f"loss.kl_direction={','.join(DIRECTIONS)}",
+           f"seed={','.join(str(seed) for seed in seeds)}", *overrides]
+    print("running", " ".join(cmd[1:]), flush=True)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    return [out / f"{direction}_seed{seed}" for direction in DIRECTIONS for seed in seeds]
 
 
 def load(run_dir: Path) -> dict:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 from recipe_cli import (
     assert_one_line_error,
     check_config_error,
@@ -216,6 +217,8 @@ def test_kl_direction_script_compares_both_directions(tmp_path):
         capture_output=True, text=True, timeout=300, cwd=ROOT,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
+    sweep = OmegaConf.load(out / "multirun.yaml")  # one Hydra multirun, on joblib
+    assert sweep.hydra.launcher._target_.endswith("JoblibLauncher")
     result = json.loads((out / "kl_direction.json").read_text())
     assert set(result["by_direction"]) == {"forward", "reverse"}
     for direction in ("forward", "reverse"):
