@@ -7,21 +7,10 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 import torch
-
-ROOT = Path(__file__).resolve().parents[1]
-
-def _options_first(*args: str) -> list[str]:
-    """``--config-name NAME`` before the overrides, as Hydra's argparse needs."""
-    args = list(args)
-    if "--config-name" in args:
-        i = args.index("--config-name")
-        return [*args[i:i + 2], *args[:i], *args[i + 2:]]
-    return args
-
+from recipe_cli import ROOT, options_first
 
 pytestmark = [
     pytest.mark.slow,
@@ -44,7 +33,7 @@ def test_two_iterations_on_cuda(tmp_path, case):
     recipe = case.split("_")[0]
     proc = subprocess.run(
         [sys.executable, str(ROOT / "recipes" / recipe / "train.py"),
-         *_options_first("device=cuda", f"hydra.run.dir={tmp_path / 'run'}",
+         *options_first("device=cuda", f"hydra.run.dir={tmp_path / 'run'}",
                          "eval.episodes=2", "logger.backend=none", *CASES[case])],
         capture_output=True, text=True, timeout=600, cwd=ROOT,
     )
