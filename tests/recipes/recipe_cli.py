@@ -52,14 +52,17 @@ def check_config_error(name: str, *overrides: str, config: str = "config") -> st
     return str(err.value)
 
 
-def run_in_process(name: str, run_dir: Path, *overrides: str) -> tuple[int, str]:
-    """``run_recipe`` as the script's ``__main__`` calls it, in this process: returns the
-    exit status and what it printed to stderr. Torch's thread count and RNG are restored."""
+def run_in_process(name: str, run_dir: Path, *overrides: str,
+                   stdout: io.StringIO | None = None) -> tuple[int, str]:
+    """The recipe's job as ``run_recipe`` runs it, in this process: returns the exit
+    status and what it printed to stderr (``stdout``, if given, collects what it printed
+    there). Torch's thread count and RNG are restored."""
     module = recipe(name)
     threads, rng = torch.get_num_threads(), torch.get_rng_state()
     stderr = io.StringIO()
     try:
-        with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
+        with contextlib.redirect_stderr(stderr), \
+                contextlib.redirect_stdout(stdout if stdout is not None else io.StringIO()):
             run_recipe(RECIPES / name, "config", module.check_config, module.train,
                        recipe_name=name, argv=[f"hydra.run.dir={run_dir}", *overrides])
         code = 0

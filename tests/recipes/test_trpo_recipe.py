@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import subprocess
 import sys
@@ -48,15 +49,19 @@ def test_cartpole_return_rises_within_a_small_budget(tmp_path):
 
 
 def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path):
-    first = run(tmp_path / "a", "collector.total_frames=4096", "loss.kl_direction=reverse")
-    assert first.returncode == 0, first.stderr[-2000:]
+    code, err = run_in_process("trpo", tmp_path / "a", *SMALL, "collector.total_frames=4096",
+                               "loss.kl_direction=reverse")
+    assert code == 0, err[-2000:]
     ckpt = tmp_path / "a" / "checkpoints" / "iteration_000004.pt"
-    second = run(tmp_path / "b", "collector.total_frames=6144", "loss.kl_direction=reverse",
-                 "optim.max_kl=0.001", f"checkpoint.resume={tmp_path / 'a' / 'checkpoints'}")
-    assert second.returncode == 0, second.stderr[-2000:]
+    printed = io.StringIO()
+    code, err = run_in_process("trpo", tmp_path / "b", *SMALL, "collector.total_frames=6144",
+                               "loss.kl_direction=reverse", "optim.max_kl=0.001",
+                               f"checkpoint.resume={tmp_path / 'a' / 'checkpoints'}",
+                               stdout=printed)
+    assert code == 0, err[-2000:]
     # the resumed run uses this command line's trust region, and says what changed
-    assert "resume: optim.max_kl=0.001 (the checkpoint had 0.01)" in second.stdout
-    assert "resume: collector.total_frames=6144 (the checkpoint had 4096)" in second.stdout
+    assert "resume: optim.max_kl=0.001 (the checkpoint had 0.01)" in printed.getvalue()
+    assert "resume: collector.total_frames=6144 (the checkpoint had 4096)" in printed.getvalue()
     scalars = tmp_path / "b" / "trpo" / "scalars" / "train"
     steps = [int(line.split(",")[0]) for line in
              (scalars / "kl.csv").read_text().splitlines() if line]
