@@ -25,6 +25,7 @@ print(torchrl_mirror.__version__, len(names), "ale_py" in sys.modules)
 """
 
 
+@pytest.mark.slow  # a fresh interpreter: 8 s of imports
 def test_importing_every_module_and_building_a_classic_env_leaves_ale_unimported():
     code = IMPORT_ALL + """
 from torchrl_mirror.envs import make_env

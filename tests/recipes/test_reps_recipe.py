@@ -10,7 +10,13 @@ from pathlib import Path
 
 import pytest
 import torch
-from recipe_cli import assert_one_line_error, check_config_error, compose, options_first
+from recipe_cli import (
+    assert_one_line_error,
+    check_config_error,
+    compose,
+    options_first,
+    run_in_process,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "recipes" / "reps" / "train.py"
@@ -55,9 +61,10 @@ def test_river_swim_reaches_the_lp_optimum_within_two_percent(tmp_path):
     from torchrl_mirror.exact import FiniteMDP
     from torchrl_mirror.training import configured_actor
 
-    proc = run(tmp_path / "run", "--config-name", "config_riverswim",
-               "collector.total_frames=49152", "logger.backend=none")
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    code, err = run_in_process("reps", tmp_path / "run", "--config-name", "config_riverswim",
+                               "eval.episodes=5", "collector.total_frames=49152",
+                               "logger.backend=none")
+    assert code == 0, err[-2000:]
     summary = summary_of(tmp_path / "run")
     mdp = FiniteMDP.river_swim(6)
     rho_star = mdp.solve().rho.item()

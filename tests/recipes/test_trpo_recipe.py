@@ -33,8 +33,8 @@ def run(run_dir: Path, *overrides: str, timeout: int = 300, small: bool = True):
 
 
 def test_cartpole_return_rises_within_a_small_budget(tmp_path):
-    proc = run(tmp_path / "run", "collector.total_frames=12288")
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    code, err = run_in_process("trpo", tmp_path / "run", *SMALL, "collector.total_frames=12288")
+    assert code == 0, err[-2000:]
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert set(summary) >= {"algorithm", "env", "frames", "wall_s", "fps", "final_eval_return",
                             "best_eval_return", "eval_curve"}
