@@ -64,6 +64,7 @@ from torchrl_mirror.training import (
     rng_state,
     runtime_state,
     save_checkpoint,
+    saved_runtime,
 )
 
 VALUE_KINDS = ("polynomial", "fourier", "mlp", "tabular")
@@ -207,7 +208,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         auto_register_policy_transforms=False, track_traj_ids=False,
     )
     if state is not None:  # the envs, their pending observations and the RNG: exact
-        load_runtime_state(state.get("runtime") or {"rng": state["rng"]},
+        load_runtime_state(saved_runtime(state),
                            collector=collector, evaluator=evaluate)
     tracker.start()
 

@@ -53,6 +53,7 @@ from torchrl_mirror.training import (
     rng_state,
     runtime_state,
     save_checkpoint,
+    saved_runtime,
 )
 
 
@@ -201,7 +202,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         return runtime_state(collector=local, sampler=sampler, evaluator=evaluate)
 
     if state is not None:
-        load_runtime_state(state.get("runtime") or {"rng": state["rng"]}, collector=local,
+        load_runtime_state(saved_runtime(state), collector=local,
                            sampler=sampler, evaluator=evaluate)  # the RNG last
         if cfg.collector.backend == "ray":
             print("resume: the Ray workers start new episodes (their envs are not in the "

@@ -4,6 +4,7 @@ atomic checkpoints, deterministic evaluation, summaries and learning curves."""
 from torchrl_mirror.training.checkpoint import (
     changed_settings,
     check_same_env,
+    flatten_config,
     load_checkpoint,
     parameter_checksum,
     save_checkpoint,
@@ -40,6 +41,7 @@ from torchrl_mirror.training.resume import (
     load_runtime_state,
     rng_state,
     runtime_state,
+    saved_runtime,
 )
 from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve, frames_to_threshold
@@ -64,6 +66,7 @@ __all__ = [
     "load_checkpoint",
     "check_same_env",
     "changed_settings",
+    "flatten_config",
     "parameter_checksum",
     "evaluate_policy",
     "EVAL_POLICIES",
@@ -72,6 +75,7 @@ __all__ = [
     "make_evaluator",
     "Evaluator",
     "runtime_state",
+    "saved_runtime",
     "load_runtime_state",
     "rng_state",
     "load_rng_state",

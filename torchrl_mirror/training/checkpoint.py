@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+from collections.abc import Mapping
 from pathlib import Path
 
 import torch
@@ -10,7 +11,7 @@ import torch
 from torchrl_mirror.training.run_folder import atomic_write_bytes
 
 __all__ = ["save_checkpoint", "load_checkpoint", "check_same_env", "changed_settings",
-           "parameter_checksum"]
+           "parameter_checksum", "flatten_config"]
 
 _FORMAT = "torchrl_mirror.checkpoint/1"
 
@@ -69,12 +70,19 @@ def check_same_env(state: dict, cfg, setting: str = "checkpoint.resume") -> None
                               f"this run has env.grayscale={now} (add env.grayscale={was})")
 
 
-def _flatten(tree, prefix: str = "") -> dict:
-    if not isinstance(tree, dict):
+def flatten_config(tree, prefix: str = "") -> dict:
+    """A nested config (dicts or any mapping) as ``{"optim.max_kl": 0.01, ...}``: one entry
+    per leaf.
+
+    Example:
+        >>> flatten_config({"optim": {"max_kl": 0.01}, "seed": 0})
+        {'optim.max_kl': 0.01, 'seed': 0}
+    """
+    if not isinstance(tree, Mapping):
         return {prefix: tree}
     out = {}
     for key, value in tree.items():
-        out.update(_flatten(value, f"{prefix}.{key}" if prefix else str(key)))
+        out.update(flatten_config(value, f"{prefix}.{key}" if prefix else str(key)))
     return out
 
 
@@ -93,10 +101,10 @@ def changed_settings(state: dict, cfg, *, report: bool = True) -> dict[str, tupl
     from omegaconf import OmegaConf
 
     # like with like: the recipes save the config unresolved (interpolations as written)
-    saved = _flatten(state.get("config") or {})
+    saved = flatten_config(state.get("config") or {})
     if not saved:  # a checkpoint without its config: nothing to compare
         return {}
-    now = _flatten(OmegaConf.to_container(cfg, resolve=False))
+    now = flatten_config(OmegaConf.to_container(cfg, resolve=False))
     missing = "no such setting"
     changed = {k: (saved.get(k, missing), v) for k, v in now.items()
                if k != "checkpoint.resume" and saved.get(k, missing) != v}

@@ -33,6 +33,7 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from torchrl_mirror.training.checkpoint import flatten_config
 from torchrl_mirror.training.run_folder import RunFolder
 
 __all__ = ["ConfigError", "check", "check_types", "compose_config", "hydra_main",
@@ -47,14 +48,6 @@ def check(condition: bool, setting: str, message: str) -> None:
     """Raise ``ConfigError("<setting>: <message>")`` unless ``condition``."""
     if not condition:
         raise ConfigError(f"{setting}: {message}")
-
-
-def _leaves(tree, prefix: str = ""):
-    if isinstance(tree, dict):
-        for key, value in tree.items():
-            yield from _leaves(value, f"{prefix}.{key}" if prefix else str(key))
-    else:
-        yield prefix, tree
 
 
 def check_types(cfg: DictConfig, reference: DictConfig | dict) -> None:
@@ -72,11 +65,11 @@ def check_types(cfg: DictConfig, reference: DictConfig | dict) -> None:
     """
     if isinstance(reference, DictConfig):
         reference = OmegaConf.to_container(reference, resolve=False)
-    now = dict(_leaves(OmegaConf.to_container(cfg, resolve=False)))
+    now = flatten_config(OmegaConf.to_container(cfg, resolve=False))
     kinds = {bool: ("a boolean", (bool,)), int: ("an integer", (int,)),
              float: ("a number", (int, float)), str: ("text", (str,)),
              list: ("a list", (list,))}
-    for key, default in _leaves(reference):
+    for key, default in flatten_config(reference).items():
         if default is None or key not in now or type(default) not in kinds:
             continue
         value = now[key]

@@ -44,7 +44,7 @@ import torch
 from torchrl_mirror.envs.snapshot import env_state, load_env_state
 
 __all__ = ["rng_state", "load_rng_state", "collector_state", "load_collector_state",
-           "runtime_state", "load_runtime_state"]
+           "runtime_state", "load_runtime_state", "saved_runtime"]
 
 
 def rng_state() -> dict[str, Any]:
@@ -137,6 +137,12 @@ def runtime_state(*, collector=None, sampler=None, evaluator=None) -> dict[str, 
         state["evaluator"] = evaluator.state_dict()
     state["rng"] = rng_state()  # last: the copies above draw nothing, but stay safe
     return state
+
+
+def saved_runtime(checkpoint: dict[str, Any]) -> dict[str, Any]:
+    """A recipe checkpoint's runtime state; a checkpoint from before it had one holds
+    only torch's RNG (``"rng"``), which :func:`load_runtime_state` then loads alone."""
+    return checkpoint.get("runtime") or {"rng": checkpoint["rng"]}
 
 
 def load_runtime_state(state: dict[str, Any], *, collector=None, sampler=None,

@@ -29,6 +29,7 @@ from collections.abc import Callable, Mapping
 import tqdm
 from torchrl.record.loggers import get_logger
 
+from torchrl_mirror.training.checkpoint import flatten_config
 from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve
 
@@ -49,13 +50,8 @@ def flat_hparams(config: Mapping) -> dict[str, bool | int | float | str]:
         ...               "checkpoint": {"resume": None}})
         {'optim.max_kl': 0.01, 'model.hidden': '[64, 64]', 'checkpoint.resume': 'None'}
     """
-    out: dict[str, bool | int | float | str] = {}
-    for key, value in config.items():
-        if isinstance(value, Mapping):
-            out.update({f"{key}.{k}": v for k, v in flat_hparams(value).items()})
-        else:
-            out[str(key)] = value if isinstance(value, bool | int | float | str) else str(value)
-    return out
+    return {key: value if isinstance(value, bool | int | float | str) else str(value)
+            for key, value in flatten_config(config).items()}
 
 
 def make_logger(backend: str, run: RunFolder, experiment: str, *,
