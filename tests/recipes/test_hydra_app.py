@@ -1,5 +1,5 @@
 """The recipes as Hydra apps, called as a Hydra user calls them: --help, --cfg job, -cn,
---multirun on the joblib launcher, and the one-line errors with no folder left."""
+--multirun on the joblib and Ray launchers, and the one-line errors with no folder left."""
 
 from __future__ import annotations
 
@@ -114,3 +114,23 @@ def test_a_multirun_with_a_bad_job_stops_with_its_one_line_and_removes_its_folde
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1] == "error: optim.max_kl: must be > 0, got 0"
     assert not (sweep / "1").exists()
+
+
+@pytest.mark.slow
+def test_the_same_sweep_runs_on_a_local_ray_launcher(tmp_path):
+    """hydra/launcher=ray (hydra-ray-launcher) starts a local Ray instance; with
+    hydra.launcher.ray.init.address=auto the same command sends the jobs to a cluster."""
+    sweep = tmp_path / "sweep"
+    proc = _hydra("-m", "hydra/launcher=ray", "seed=0,1", f"hydra.sweep.dir={sweep}", *TINY,
+                  cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "RayLauncher" in OmegaConf.load(sweep / "multirun.yaml").hydra.launcher._target_
+    seeds = [OmegaConf.load(sweep / job / "config.yaml").seed for job in ("0", "1")]
+    curves = [json.loads((sweep / job / "summary.json").read_text())["eval_curve"]
+              for job in ("0", "1")]
+    assert seeds == [0, 1] and curves[0] != curves[1]
+    bad = _hydra("-m", "hydra/launcher=ray", "optim.max_kl=0.01,0",
+                 f"hydra.sweep.dir={tmp_path / 'bad'}", *TINY, cwd=tmp_path)
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines()[-1] == "error: optim.max_kl: must be > 0, got 0"
+    assert not (tmp_path / "bad" / "1").exists()
