@@ -33,6 +33,7 @@ from torchrl.modules import (
 __all__ = ["make_actor", "make_critic", "ACTIVATIONS"]
 
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU, "elu": torch.nn.ELU}
+"""``model.activation`` settings: the hidden layers' nonlinearity by name."""
 
 
 def _activation(name: str) -> type[torch.nn.Module]:

@@ -1,11 +1,19 @@
 """A3C against Neu et al.'s dual averaging on a finite MDP, evaluated exactly.
 
-Runs ``recipes/a3c/train.py --config-name config_garnet`` once per variant (or reads
-finished runs with ``--from-runs``) and plots the exact average reward ρ(π) of each run
-against frames, with the LP optimum ρ* (HiGHS) for reference.
+Runs the three experiments of ``recipes/a3c/experiment/`` (A3C with β = 0.01, A3C with
+β = 0.1, dual averaging) as one Hydra multirun of ``recipes/a3c/train.py --config-name
+config_garnet``, on the recipe's launcher (joblib, as many jobs at once as the cores hold
+2-worker runs), or reads finished runs with ``--from-runs``. It then plots the exact
+average reward ρ(π) of each run against frames, with the LP optimum ρ* (HiGHS) for
+reference. The multirun is the same as
+
+    python recipes/a3c/train.py -cn config_garnet -m \
+        +experiment=a3c,a3c_high_entropy,dual_averaging hydra.sweep.dir=OUT \
+        'hydra.sweep.subdir=${hydra:runtime.choices.experiment}'
 
     python recipes/a3c/compare_variants.py --out outputs/a3c_variants
     python recipes/a3c/compare_variants.py --out DIR -- collector.total_frames=100000
+    python recipes/a3c/compare_variants.py --out DIR -- hydra/launcher=ray
     python recipes/a3c/compare_variants.py --from-runs RUN_A RUN_B --figure FIGURE
 
 Writes FIGURE.png and FIGURE.json (curves, ρ*, final gaps).
@@ -20,8 +28,18 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-RUNS = [["variant=a3c"], ["variant=a3c", "loss.entropy_coeff=0.1"],
-        ["variant=dual_averaging"]]
+EXPERIMENTS = ("a3c", "a3c_high_entropy", "dual_averaging")  # recipes/a3c/experiment/
+
+
+def run_all(out: Path, overrides: list[str]) -> list[Path]:
+    """One Hydra multirun over the experiments; job folders are ``out/<experiment>``."""
+    cmd = [sys.executable, str(HERE / "train.py"), "--config-name", "config_garnet",
+           "--multirun", f"hydra.sweep.dir={out}",
+           "hydra.sweep.subdir=${hydra:runtime.choices.experiment}",
+           f"+experiment={','.join(EXPERIMENTS)}", *overrides]
+    print("running", " ".join(cmd[1:]), flush=True)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    return [out / name for name in EXPERIMENTS]
 
 
 def main() -> None:
@@ -33,15 +51,8 @@ def main() -> None:
                         help="figure path without suffix (default OUT/variants)")
     parser.add_argument("overrides", nargs="*", help="extra recipe overrides after --")
     args = parser.parse_args()
-    folders = args.from_runs
-    if folders is None:
-        folders = []
-        for i, overrides in enumerate(RUNS):
-            folder = args.out / f"run_{i}"
-            subprocess.run([sys.executable, str(HERE / "train.py"), "--config-name",
-                            "config_garnet", *overrides, *args.overrides,
-                            f"hydra.run.dir={folder}"], check=True)
-            folders.append(folder)
+    folders = args.from_runs if args.from_runs is not None else run_all(args.out,
+                                                                         args.overrides)
     summaries = [json.loads((f / "summary.json").read_text()) for f in folders]
     env_id = summaries[0]["env"]
     sys.path.insert(0, str(HERE.parents[1]))

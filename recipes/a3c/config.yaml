@@ -72,6 +72,8 @@ checkpoint:
 hydra:                       # where a run (and a --multirun sweep) writes its folders
   job:
     name: a3c                # --help's title, the log file's name
+  launcher:
+    n_jobs: ${jobs_per_machine:${workers}}  # a job runs `workers` processes: cores // workers at once
   run:
     dir: outputs/a3c/${now:%Y-%m-%d_%H-%M-%S}
   sweep:

@@ -205,3 +205,48 @@ def test_atari_config_runs_the_reports_pixel_policy(tmp_path):
     moments = ckpt["actor_optimizer"]["state"]
     assert len(moments) == len(actor)
     assert all(m["square_avg"].abs().sum() > 0 for m in moments.values())
+
+
+def test_each_experiment_is_the_setting_it_names():
+    base = compose("a3c", config="config_garnet")
+    high = compose("a3c", "+experiment=a3c_high_entropy", config="config_garnet")
+    da = compose("a3c", "+experiment=dual_averaging", config="config_garnet")
+    assert compose("a3c", "+experiment=a3c", config="config_garnet") == base
+    assert high.variant == "a3c" and high.loss.entropy_coeff == 10 * base.loss.entropy_coeff
+    assert da.variant == "dual_averaging" and da.env.id == base.env.id
+
+
+def test_a3c_sweeps_run_as_many_jobs_as_the_cores_hold_two_worker_runs():
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    from torchrl_mirror.training.cli import jobs_per_machine
+
+    with initialize_config_dir(config_dir=str(SCRIPT.parent), version_base="1.3"):
+        for workers in (1, 2, 3):
+            cfg = hydra_compose("config", [f"workers={workers}"], return_hydra_config=True)
+            assert cfg.hydra.launcher.n_jobs == jobs_per_machine(workers)
+    assert jobs_per_machine(2) == max(1, (os.cpu_count() or 1) // 2)
+
+
+@pytest.mark.slow
+def test_compare_variants_is_one_multirun_of_the_three_experiments(tmp_path):
+    out = tmp_path / "variants"
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "recipes" / "a3c" / "compare_variants.py"), "--out",
+         str(out), "--", "collector.total_frames=1000", "eval.interval_frames=500",
+         "eval.episodes=2", "logger.backend=none", "checkpoint.interval_frames=0"],
+        capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    from omegaconf import OmegaConf
+
+    sweep = OmegaConf.load(out / "multirun.yaml")
+    assert "JoblibLauncher" in sweep.hydra.launcher._target_
+    configs = {name: OmegaConf.load(out / name / "config.yaml")
+               for name in ("a3c", "a3c_high_entropy", "dual_averaging")}
+    assert [c.variant for c in configs.values()] == ["a3c", "a3c", "dual_averaging"]
+    assert configs["a3c_high_entropy"].loss.entropy_coeff == 0.1
+    record = json.loads((out / "variants.json").read_text())
+    assert [r["label"] for r in record["runs"]] == [
+        "a3c (β = 0.01)", "a3c (β = 0.1)", "dual averaging (η_k growing)"]
+    assert all(0 < r["final"] <= record["rho_star"] + 1e-9 for r in record["runs"])

@@ -23,6 +23,7 @@ _GARNET = re.compile(r"finite/Garnet-(\d+)-(\d+)-(\d+)-s(\d+)")
 
 
 def is_finite(env_id: str) -> bool:
+    """Whether ``env_id`` names a known finite MDP (``finite/...``)."""
     return env_id.startswith("finite/")
 
 

@@ -49,6 +49,7 @@ __all__ = ["make_env", "is_atari", "check_env_id"]
 
 
 def is_atari(env_id: str) -> bool:
+    """Whether ``env_id`` names an ALE game (``ALE/...``), built with the report's pipeline."""
     return env_id.startswith("ALE/")
 
 

@@ -59,7 +59,8 @@ class LinearResize(Transform):
         scale: multiplies the result. ``None`` (the default) does what ``ToTensorImage``
             does: 1/255 for integer frames (uint8 → [0, 1]) and 1 for floating frames.
         flatten: flatten the last two dims, as ``FlattenObservation(-2, -1)``.
-        in_keys / out_keys: the image keys (default ``["observation"]``).
+        in_keys: the image keys (default ``["observation"]``).
+        out_keys: where the resized images go (default: ``in_keys``, in place).
     """
 
     def __init__(self, size: int | Sequence[int], scale: float | None = None,

@@ -16,7 +16,7 @@ from torchrl_mirror.exact.regularizers import (
     shannon_divergence,
     shannon_regularizer,
 )
-from torchrl_mirror.exact.reps_dual import RepsDualSolution, reps_dual, solve_reps_dual
+from torchrl_mirror.exact.reps import RepsDualSolution, reps_dual, solve_reps_dual
 from torchrl_mirror.exact.schedules import SCHEDULE_KINDS, CumulativeSchedule, StepSizeSchedule
 from torchrl_mirror.exact.soft_bellman import SoftBellmanSolution, solve_soft_bellman
 from torchrl_mirror.exact.steps import (

@@ -69,6 +69,10 @@ def conditional_divergence(mu: torch.Tensor, mu_ref: torch.Tensor) -> torch.Tens
 
 # The report's names.
 R_S = shannon_regularizer
+"""R_S, the report's name for :func:`shannon_regularizer` (eq. 28)."""
 R_C = conditional_regularizer
+"""R_C, the report's name for :func:`conditional_regularizer` (eq. 29)."""
 D_S = shannon_divergence
+"""D_S, the report's name for :func:`shannon_divergence` (eq. 30)."""
 D_C = conditional_divergence
+"""D_C, the report's name for :func:`conditional_divergence` (eq. 31)."""

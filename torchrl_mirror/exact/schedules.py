@@ -22,6 +22,8 @@ from dataclasses import dataclass
 __all__ = ["StepSizeSchedule", "CumulativeSchedule", "SCHEDULE_KINDS"]
 
 SCHEDULE_KINDS = ("constant", "linear", "geometric")
+"""The step-size schedules η_k: ``"constant"``, ``"linear"`` (η_k = η_1 k) and
+``"geometric"`` (η_k = η_1 · ratio^(k−1))."""
 
 
 @dataclass(frozen=True)

@@ -31,12 +31,14 @@ from __future__ import annotations
 import torch
 
 from torchrl_mirror.exact.mdp import FiniteMDP
-from torchrl_mirror.exact.reps_dual import solve_reps_dual
+from torchrl_mirror.exact.reps import solve_reps_dual
 from torchrl_mirror.exact.soft_bellman import solve_soft_bellman
 
 __all__ = ["mirror_descent_step", "dual_averaging_step", "linearized_step", "DIVERGENCES"]
 
 DIVERGENCES = ("shannon", "conditional")
+"""The regularizer families of the exact steps: ``"shannon"`` (R_S / D_S, on μ) and
+``"conditional"`` (R_C / D_C, on the policy)."""
 
 
 def _check_kind(name: str, value: str) -> str:

@@ -1,6 +1,6 @@
 r"""Iterate the five exact methods of the unified view and record their optimality gap.
 
-| name | update | seed |
+| name | update | report |
 |---|---|---|
 | ``reps`` | mirror descent with D_S | eq. 32 |
 | ``trpo_exact`` | mirror descent with D_C | eq. 35 |
@@ -45,6 +45,7 @@ METHODS: dict[str, _Update] = {
     "da_conditional": lambda mdp, pi, eta: dual_averaging_step(mdp, eta, "conditional"),
     "da_shannon": lambda mdp, pi, eta: dual_averaging_step(mdp, eta, "shannon"),
 }
+"""The exact methods by name: each maps (mdp, π_k, η) to π_{k+1}."""
 
 
 @dataclass(frozen=True)

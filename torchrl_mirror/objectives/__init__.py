@@ -1,6 +1,6 @@
 """TorchRL LossModules for the regularizers of the unified view and the surrogate.
 
-| seed | module |
+| report | module |
 |---|---|
 | R_C (eq. 29), A3C's entropy term | :class:`ConditionalEntropyLoss` |
 | D_C (eq. 31), TRPO / MDPO's KL, both directions | :class:`ConditionalDivergenceLoss` |

@@ -46,6 +46,8 @@ from torchrl_mirror.objectives.functional import kl_divergence
 __all__ = ["ConditionalDivergenceLoss", "KL_DIRECTIONS"]
 
 KL_DIRECTIONS = ("forward", "reverse")
+"""``"forward"``: KL(π_old ‖ π_θ), TRPO's constraint; ``"reverse"``: KL(π_θ ‖ π_old),
+the unified view's D_C."""
 
 
 class ConditionalDivergenceLoss(PolicyLossModule):

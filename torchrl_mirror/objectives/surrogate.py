@@ -3,7 +3,7 @@ r"""The policy-gradient surrogate (report eqs. 11, 43) and a critic loss, as Los
 L(θ) = Ê[π_θ(a|s)/q(a|s) · Â(s, a)], with q the behaviour policy whose log-probability
 the collector stored (``action_log_prob``). At θ = θ_old its gradient is Lemma 2's
 policy gradient. When the batch has no ``advantage``, TorchRL's GAE (or any value
-estimator set with :meth:`make_value_estimator`) computes it from the critic.
+estimator set with TorchRL's ``make_value_estimator``) computes it from the critic.
 
 Example:
     >>> import torch
@@ -164,7 +164,7 @@ class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
         actor_network: a TorchRL ``ProbabilisticActor``.
         critic_network: a value network writing ``state_value``; needed only when the
             batch carries no ``advantage`` (then GAE with γ = 0.99, λ = 0.95 by default;
-            change with :meth:`make_value_estimator`).
+            change with ``make_value_estimator``).
         normalize_advantage: standardise Â over the batch before use (sampled-action
             estimator only; ``advantage_per_action`` is used as given).
         reduction: ``"mean"``, ``"sum"`` or ``"none"``.

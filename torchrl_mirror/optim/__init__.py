@@ -1,6 +1,6 @@
 """Mirror descent and dual averaging as optimizer-like objects for TorchRL policies.
 
-| seed | object |
+| report | object |
 |---|---|
 | mirror descent, eq. 24: TRPO (eq. 42), MDPO, REPS (eq. 32) | :class:`TrustRegion`, |
 | | :class:`Proximal`, :class:`ClosedForm`; :func:`MirrorDescent` (``mode=``) builds one |
@@ -11,8 +11,8 @@
 | TRPO's linear algebra | :func:`conjugate_gradient`, :func:`kl_hessian_vector_product` |
 """
 
+from torchrl_mirror.optim.cg import CGInfo, conjugate_gradient
 from torchrl_mirror.optim.closed_form import ClosedForm, ClosedFormSettings
-from torchrl_mirror.optim.conjugate_gradient import CGInfo, conjugate_gradient
 from torchrl_mirror.optim.dual_averaging import DualAveraging
 from torchrl_mirror.optim.fisher import flat_grad, kl_hessian_vector_product
 from torchrl_mirror.optim.mirror_descent import MODES, MirrorDescent

@@ -44,6 +44,8 @@ from torchrl_mirror.optim.update import PolicyUpdate
 __all__ = ["MirrorDescent", "MODES"]
 
 MODES = ("trust_region", "proximal", "closed_form")
+"""The updates :func:`MirrorDescent` builds: :class:`TrustRegion` (TRPO),
+:class:`Proximal` (MDPO) and :class:`ClosedForm` (REPS)."""
 
 
 def MirrorDescent(

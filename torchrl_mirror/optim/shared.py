@@ -27,6 +27,7 @@ from torchrl_mirror.optim.state import load_optimizer_state
 __all__ = ["share_optimizer_state", "load_shared_state_dict", "make_optimizer", "OPTIMIZERS"]
 
 OPTIMIZERS = ("rmsprop", "adam")
+"""The shared optimizers :func:`make_optimizer` builds: RMSProp (A3C's) and Adam."""
 
 
 def share_optimizer_state(optimizer: torch.optim.Optimizer) -> torch.optim.Optimizer:

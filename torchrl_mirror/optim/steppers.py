@@ -144,8 +144,10 @@ class MirrorDescentStepper(_PolicyStepper):
         critic_steps: critic gradient steps per Trainer step.
     """
 
-    def __init__(self, mirror_descent: MirrorDescent, **kwargs) -> None:
-        super().__init__(mirror_descent, **kwargs)
+    def __init__(self, mirror_descent: MirrorDescent, critic_loss: CriticLoss | None = None,
+                 critic_optimizer: torch.optim.Optimizer | None = None,
+                 critic_steps: int = 1) -> None:
+        super().__init__(mirror_descent, critic_loss, critic_optimizer, critic_steps)
 
     @property
     def mirror_descent(self) -> MirrorDescent:
@@ -153,10 +155,20 @@ class MirrorDescentStepper(_PolicyStepper):
 
 
 class DualAveragingStepper(_PolicyStepper):
-    """A :class:`DualAveraging` step (and an optional critic fit) per Trainer step."""
+    """A :class:`DualAveraging` step (and an optional critic fit) per Trainer step.
 
-    def __init__(self, dual_averaging: DualAveraging, **kwargs) -> None:
-        super().__init__(dual_averaging, **kwargs)
+    Args:
+        dual_averaging: the policy optimizer.
+        critic_loss: a :class:`~torchrl_mirror.objectives.CriticLoss`, fitted after the
+            policy step.
+        critic_optimizer: the critic's torch optimizer.
+        critic_steps: critic gradient steps per Trainer step.
+    """
+
+    def __init__(self, dual_averaging: DualAveraging, critic_loss: CriticLoss | None = None,
+                 critic_optimizer: torch.optim.Optimizer | None = None,
+                 critic_steps: int = 1) -> None:
+        super().__init__(dual_averaging, critic_loss, critic_optimizer, critic_steps)
 
     @property
     def dual_averaging(self) -> DualAveraging:

@@ -44,7 +44,7 @@ from torchrl_mirror.objectives.common import (
     check_positive,
     check_positive_int,
 )
-from torchrl_mirror.optim.conjugate_gradient import conjugate_gradient
+from torchrl_mirror.optim.cg import conjugate_gradient
 from torchrl_mirror.optim.fisher import flat_grad, kl_hessian_vector_product
 from torchrl_mirror.optim.update import PolicyUpdate, check_policy_losses
 
@@ -100,8 +100,8 @@ class TrustRegion(PolicyUpdate):
 
     Diagnostics: ``accepted``, ``kl``, ``surrogate_before``, ``surrogate_after``,
     ``expected_improvement``, ``actual_improvement``, ``backtracks``, ``cg_residual``,
-    ``cg_iterations``, ``step_scale``, ``status`` (an index into :data:`STATUS`),
-    ``iteration``.
+    ``cg_iterations``, ``step_scale``, ``status`` (an index into
+    ``torchrl_mirror.optim.trust_region.STATUS``), ``iteration``.
     """
 
     mode = "trust_region"

@@ -14,6 +14,8 @@ __all__ = ["EVAL_POLICIES", "Evaluator", "episode_returns", "evaluate_policy",
            "exact_average_reward", "make_evaluator"]
 
 EVAL_POLICIES = {"mode": ExplorationType.DETERMINISTIC, "sample": ExplorationType.RANDOM}
+"""``eval.policy`` settings: ``"mode"``, the deterministic action (the protocol), or
+``"sample"``, a draw from π."""
 
 
 @torch.no_grad()

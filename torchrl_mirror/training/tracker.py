@@ -37,6 +37,7 @@ __all__ = ["Tracker", "LOGGER_BACKENDS", "LOGGER_PACKAGES", "flat_hparams", "mak
 
 # every backend of TorchRL's get_logger, and "none"; those other than csv need a package
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb", "mlflow", "trackio", "none")
+"""``logger.backend`` settings: TorchRL's ``get_logger`` backends, or ``"none"``."""
 LOGGER_PACKAGES = {"tensorboard": "tensorboard", "wandb": "wandb", "mlflow": "mlflow",
                    "trackio": "trackio"}
 

@@ -109,6 +109,7 @@ class WorkerPool:
                 raise TimeoutError(f"workers did not pause within {timeout} s")
 
     def resume(self) -> None:
+        """Let every paused worker go on (after :meth:`paused` or ``start(paused=True)``)."""
         for rank in range(len(self.processes)):
             self.control._waiting[rank] = 0
         self.control._running.set()
