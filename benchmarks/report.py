@@ -178,6 +178,17 @@ def failures(runs: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _schedule(meta: dict) -> str:
+    """How the runs shared the machine, as the docs say it."""
+    launcher = meta.get("launcher", "basic")
+    order = ("for each env every library runs all its seeds, the library order rotated "
+             "from env to env; our seeds are one Hydra multirun per recipe and env")
+    if launcher == "basic":
+        return f"{order}, on the basic launcher (one run at a time)."
+    return (f"{order}, on the {launcher} launcher: our runs ran in parallel, so their "
+            "frames/s and wall times are **not comparable** with the peers'.")
+
+
 def section(runs: list[dict], meta: dict, folder: Path, docs: Path | None) -> str:
     """The markdown the docs show: provenance, tables, curves, extra saved results."""
     rel = (lambda p: os.path.relpath(p, Path(docs).parent)) if docs else (lambda p: Path(p).name)
@@ -185,8 +196,7 @@ def section(runs: list[dict], meta: dict, folder: Path, docs: Path | None) -> st
         f"Generated {meta['date']} by `{meta['command']}`.",
         "",
         f"- Machine: {meta['machine']['cpu']}, {meta['machine']['cores']} cores, "
-        f"{meta['machine']['system']}; one torch thread per run; runs interleaved "
-        f"(seed → env → library, library order rotated per seed).",
+        f"{meta['machine']['system']}; one torch thread per run; {_schedule(meta)}",
         f"- This project: {_versions(meta['versions'])}.",
     ]
     for lib, v in meta.get("peer_versions", {}).items():

@@ -6,12 +6,17 @@
         --seeds 3 --peer-python tianshou=.ts/bin/python --peer-python .bench/bin/python
     bash .ci/venv python benchmarks/run.py --libraries trpo --quick --ceiling --costs
 
-Every training run is its own process with one torch thread (OMP/MKL too). Runs are
-interleaved — for each seed, for each env, every library, the library order rotated by
-the seed — so that load on the machine drifts over all libraries alike. Our recipes run
-in this interpreter; peers run in ``--peer-python`` (one interpreter for all, or
-``KEY=PATH`` per library), which needs the ``bench`` extra; a peer whose package does not
-import there, or one of our recipes that does not exist yet, is skipped with a message.
+Every run has one torch thread (OMP/MKL too). For each env, every library runs all its
+seeds, the library order rotated from env to env, so that load on the machine drifts
+over the libraries alike. Our recipes run their seeds as one Hydra multirun per recipe
+and env (``train.py -m seed=0,1,... hydra/launcher=basic``): the basic launcher runs one
+job at a time, so no two runs share the cores and frames/s stay comparable with the
+peers'. ``--launcher joblib`` or ``ray`` runs the seeds in parallel instead, for returns
+only: the report then says that its frames/s and wall times are not comparable. Our
+recipes run in this interpreter; peers run one process per seed in ``--peer-python`` (one
+interpreter for all, or ``KEY=PATH`` per library), which needs the ``bench`` extra; a peer
+whose package does not import there, or one of our recipes that does not exist yet, is
+skipped with a message.
 
 Writes into ``--out`` (default benchmarks/results/suite, or benchmarks/results/quick with
 --quick): ``runs.jsonl`` (one line per run, appended as each run ends), ``evals.jsonl``
@@ -46,6 +51,7 @@ ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
 DEFAULT_ENVS = ["CartPole-v1", "Acrobot-v1", "Pendulum-v1"]
 FRAMES, QUICK_FRAMES = 100_000, 20_000
+LAUNCHERS = ("basic", "joblib", "ray")
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 
@@ -117,6 +123,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--ceiling", action="store_true", help="also run collection_ceiling.py")
     p.add_argument("--costs", action="store_true", help="also re-run the cost scripts")
     p.add_argument("--timeout", type=float, default=3600, help="seconds per training run")
+    p.add_argument("--launcher", choices=LAUNCHERS, default="basic",
+                   help="Hydra launcher of our recipes' multiruns: basic (one job at a time, "
+                        "the default: frames/s comparable) | joblib | ray (returns only)")
     args = p.parse_args(argv)
     args.envs = [e for e in args.envs.split(",") if e]
     args.libraries = [lib for lib in args.libraries.split(",") if lib]
@@ -172,50 +181,59 @@ def available(args) -> tuple[list[str], list[str]]:
     return ok, skipped
 
 
-def command_for(lib: str, env: str, seed: int, frames: int, args, work: Path):
-    """(argv, result file) of one training run, or a reason it cannot run."""
-    if lib in OURS:
-        recipe = OURS[lib]
-        if env not in recipe.configs:
-            return None, f"{recipe.label} has no config for {env}"
-        name, overrides = recipe.configs[env]
-        if not (ROOT / recipe.script).parent.joinpath(f"{name}.yaml").exists():
-            return None, f"{recipe.label}: no {name}.yaml next to {recipe.script}"
-        run_dir = work / f"{lib}_{env}_{seed}"
-        common = [c.format(interval=EVAL_INTERVAL, episodes=EVAL_EPISODES)
-                  for c in recipe.common]
-        argv = [sys.executable, str(ROOT / recipe.script), "--config-name", name,
-                f"hydra.run.dir={run_dir}", f"seed={seed}", f"{recipe.budget_key}={frames}",
-                *common, *overrides]
-        return (argv, run_dir / "summary.json"), None
+def sweep_for(lib: str, env: str, args, work: Path):
+    """(argv, {seed: summary file}) of the Hydra multirun of one of our recipes over all
+    seeds on one env, or a reason it cannot run."""
+    recipe = OURS[lib]
+    if env not in recipe.configs:
+        return None, f"{recipe.label} has no config for {env}"
+    name, overrides = recipe.configs[env]
+    if not (ROOT / recipe.script).parent.joinpath(f"{name}.yaml").exists():
+        return None, f"{recipe.label}: no {name}.yaml next to {recipe.script}"
+    sweep = work / f"{lib}_{env}"
+    common = [c.format(interval=EVAL_INTERVAL, episodes=EVAL_EPISODES) for c in recipe.common]
+    argv = [sys.executable, str(ROOT / recipe.script), "--config-name", name, "--multirun",
+            f"hydra/launcher={args.launcher}", f"hydra.sweep.dir={sweep}",
+            "hydra.sweep.subdir=${seed}", f"seed={','.join(str(s) for s in args.seeds)}",
+            f"{recipe.budget_key}={args.frames}", *common, *overrides]
+    return (argv, {seed: sweep / str(seed) / "summary.json" for seed in args.seeds}), None
+
+
+def peer_command(lib: str, env: str, seed: int, args, work: Path):
+    """(argv, result file) of one peer training run, or a reason it cannot run."""
     peer = PEERS[lib]
     if env not in peer.envs:
         return None, f"{peer.label} has no settings for {env}"
     out = work / f"{lib}_{env}_{seed}.json"
     argv = [peer_python(args, lib), str(HERE / peer.script), "--env", env, "--seed", str(seed),
-            "--frames", str(frames), "--interval", str(EVAL_INTERVAL),
+            "--frames", str(args.frames), "--interval", str(EVAL_INTERVAL),
             "--episodes", str(EVAL_EPISODES), "--out", str(out)]
     return (argv, out), None
 
 
-def run_one(lib: str, env: str, seed: int, args, work: Path) -> dict | None:
-    cmd, reason = command_for(lib, env, seed, args.frames, args, work)
-    label = OURS[lib].label if lib in OURS else PEERS[lib].label
-    record = {"library": lib, "label": label, "ours": lib in OURS, "env": env, "seed": seed,
-              "budget": args.frames}
-    if cmd is None:
-        print(f"  skip {label} on {env}: {reason}", flush=True)
-        return None
-    argv, result = cmd
+def _label(lib: str) -> str:
+    return OURS[lib].label if lib in OURS else PEERS[lib].label
+
+
+def _execute(argv: list[str], timeout: float) -> tuple[object, str, float]:
+    """Run one process: (exit status or "timeout", stderr, seconds)."""
     start = time.perf_counter()
     try:
         proc = subprocess.run(argv, cwd=ROOT, env=_env(), capture_output=True, text=True,
-                              timeout=args.timeout)
+                              timeout=timeout)
         code, err = proc.returncode, proc.stderr
     except subprocess.TimeoutExpired:
-        code, err = "timeout", f"over {args.timeout:.0f} s"
-    record["process_s"] = time.perf_counter() - start
-    if code != 0 or not result.exists():
+        code, err = "timeout", f"over {timeout:.0f} s"
+    return code, err, time.perf_counter() - start
+
+
+def _record(lib: str, env: str, seed: int, args, result: Path, code, err: str,
+            process_s: float) -> dict:
+    """The runs.jsonl line of one run from its result file (or its failure)."""
+    label = _label(lib)
+    record = {"library": lib, "label": label, "ours": lib in OURS, "env": env, "seed": seed,
+              "budget": args.frames, "process_s": process_s}
+    if not result.exists():
         tail = " ".join(line.strip() for line in err.strip().splitlines()[-3:])[-400:]
         record.update(status=f"failed (exit {code})", error=tail)
         print(f"  FAILED {label} on {env}, seed {seed}: {tail}", flush=True)
@@ -228,8 +246,34 @@ def run_one(lib: str, env: str, seed: int, args, work: Path) -> dict | None:
                   eval_curve=[[int(f), float(r)] for f, r in summary["eval_curve"]],
                   versions=summary.get("versions"))
     print(f"  {label} on {env}, seed {seed}: final {record['final_eval_return']:.1f}, "
-          f"{record['fps']:,.0f} frames/s, {record['process_s']:.0f} s", flush=True)
+          f"{record['fps']:,.0f} frames/s", flush=True)
     return record
+
+
+def run_library(lib: str, env: str, args, work: Path) -> list[dict]:
+    """Every seed of one library on one env: our recipes as one Hydra multirun (a job
+    whose summary is missing failed; the multirun's stderr says why), peers one process
+    per seed. ``process_s`` is the multirun's time over its seeds for ours."""
+    if lib in OURS:
+        cmd, reason = sweep_for(lib, env, args, work)
+        if cmd is None:
+            print(f"  skip {_label(lib)} on {env}: {reason}", flush=True)
+            return []
+        argv, results = cmd
+        code, err, seconds = _execute(argv, args.timeout * len(args.seeds))
+        return [_record(lib, env, seed, args, results[seed], code, err,
+                        seconds / len(args.seeds)) for seed in args.seeds]
+    records = []
+    for seed in args.seeds:
+        cmd, reason = peer_command(lib, env, seed, args, work)
+        if cmd is None:
+            print(f"  skip {_label(lib)} on {env}: {reason}", flush=True)
+            return []
+        argv, result = cmd
+        code, err, seconds = _execute(argv, args.timeout)
+        records.append(_record(lib, env, seed, args, result if code == 0 else work / "-",
+                               code, err, seconds))
+    return records
 
 
 def machine() -> dict:
@@ -311,26 +355,25 @@ def main(argv=None) -> dict:
     evals_path.write_text("")
     peer_versions: dict[str, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for seed in args.seeds:
-            order = libs[seed % len(libs):] + libs[:seed % len(libs)] if libs else []
-            for env in args.envs:
-                print(f"seed {seed}, {env}", flush=True)
-                for lib in order:
-                    record = run_one(lib, env, seed, args, Path(tmp))
-                    if record is None:
-                        continue
+        for i, env in enumerate(args.envs):
+            order = libs[i % len(libs):] + libs[:i % len(libs)] if libs else []
+            print(f"{env}: seeds {args.seeds}", flush=True)
+            for lib in order:
+                for record in run_library(lib, env, args, Path(tmp)):
                     if not record["ours"] and record.get("versions"):
                         peer_versions[record["label"]] = record["versions"]
                     with open(runs_path, "a") as f:
                         f.write(json.dumps(record) + "\n")
                     with open(evals_path, "a") as f:
                         for frame, ret in record.get("eval_curve", []):
-                            f.write(json.dumps({"library": lib, "env": env, "seed": seed,
-                                                "frames": frame, "eval_return": ret}) + "\n")
+                            f.write(json.dumps({"library": lib, "env": env,
+                                                "seed": record["seed"], "frames": frame,
+                                                "eval_return": ret}) + "\n")
     meta = {"date": str(date.today()), "command": public_command(list(argv)),
             "machine": machine(), "versions": our_versions(), "peer_versions": peer_versions,
             "seeds": args.seeds, "frames": args.frames, "envs": args.envs,
-            "libraries": libs, "skipped": skipped, "extras": side_scripts(args)}
+            "libraries": libs, "launcher": args.launcher, "skipped": skipped,
+            "extras": side_scripts(args)}
     body = report.render(args.out, meta, args.docs)
     print(body)
     return meta

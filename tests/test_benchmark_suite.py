@@ -74,6 +74,13 @@ def test_quick_run_of_our_side_writes_jsonl_markdown_png_and_docs(tmp_path):
     meta = json.loads((out / "meta.json").read_text())
     assert meta["frames"] == 4096 and meta["seeds"] == [0] and meta["libraries"] == ["trpo"]
     assert meta["machine"]["cores"] >= 1 and meta["versions"]["torchrl"] != "not installed"
+    assert meta["launcher"] == "basic" and "on the basic launcher (one run at a time)" in text
+
+
+def test_the_report_says_when_parallel_runs_make_frames_per_second_incomparable():
+    assert "one run at a time" in report._schedule({"launcher": "basic"})
+    parallel = report._schedule({"launcher": "joblib"})
+    assert "joblib launcher" in parallel and "**not comparable**" in parallel
 
 
 def _run(label, ours, seed, curve, fps=1000.0, budget=20_000, env="CartPole-v1"):
@@ -228,17 +235,19 @@ def test_collection_ceiling_keeps_the_rows_it_did_not_measure(tmp_path):
 FAKE_RECIPE = '''
 import json, sys
 from pathlib import Path
+assert "--multirun" in sys.argv and "hydra/launcher=basic" in sys.argv
 args = dict(a.split("=", 1) for a in sys.argv[1:] if "=" in a)
 if Path(sys.argv[0]).parent.name == "fail":
     sys.exit("error: model.hidden: broken on purpose")
 frames = int(args["collector.total_frames"])
-run = Path(args["hydra.run.dir"])
-run.mkdir(parents=True)
-curve = [[0, 10.0], [frames // 2, 480.0], [frames, 500.0]]
-(run / "summary.json").write_text(json.dumps({
-    "algorithm": "fake", "env": "CartPole-v1", "frames": frames, "wall_s": frames / 2000,
-    "fps": 2000.0, "final_eval_return": 500.0, "best_eval_return": 500.0,
-    "eval_curve": curve}))
+for seed in args["seed"].split(","):
+    run = Path(args["hydra.sweep.dir"]) / args["hydra.sweep.subdir"].replace("${seed}", seed)
+    run.mkdir(parents=True)
+    curve = [[0, 10.0], [frames // 2, 480.0], [frames, 500.0]]
+    (run / "summary.json").write_text(json.dumps({
+        "algorithm": "fake", "env": "CartPole-v1", "frames": frames, "wall_s": frames / 2000,
+        "fps": 2000.0, "final_eval_return": 500.0, "best_eval_return": 500.0,
+        "eval_curve": curve}))
 '''
 
 FAKE_PEER = '''
@@ -271,12 +280,16 @@ def test_suite_records_failures_and_divides_ours_by_the_peer(tmp_path, monkeypat
     monkeypatch.setitem(suite.PEERS, "fake", suite.Peer("fake peer", str(tmp_path / "peer.py"),
                                                         "json"))
     out = tmp_path / "out"
-    meta = suite.main(["--envs", "CartPole-v1", "--libraries", "good,fail,fake", "--seeds", "2",
+    meta = suite.main(["--envs", "CartPole-v1,Acrobot-v1", "--libraries", "good,fail,fake",
+                       "--seeds", "2",
                        "--frames", "10000", "--out", str(out), "--no-docs"])
     runs = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
-    # interleaved, library order rotated by the seed
-    assert [(r["seed"], r["library"]) for r in runs] == [
-        (0, "good"), (0, "fail"), (0, "fake"), (1, "fail"), (1, "fake"), (1, "good")]
+    # per env every library's seeds, ours as one multirun; the order rotates per env
+    assert [(r["env"], r["library"], r["seed"]) for r in runs] == [
+        ("CartPole-v1", "good", 0), ("CartPole-v1", "good", 1), ("CartPole-v1", "fail", 0),
+        ("CartPole-v1", "fail", 1), ("CartPole-v1", "fake", 0), ("CartPole-v1", "fake", 1),
+        ("Acrobot-v1", "fail", 0), ("Acrobot-v1", "fail", 1), ("Acrobot-v1", "fake", 0),
+        ("Acrobot-v1", "fake", 1), ("Acrobot-v1", "good", 0), ("Acrobot-v1", "good", 1)]
     assert {r["status"] for r in runs if r["library"] == "fail"} == {"failed (exit 1)"}
     assert meta["peer_versions"] == {"fake peer": {"fakelib": "1.0"}}
     md = (out / "suite.md").read_text()
