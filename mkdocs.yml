@@ -91,6 +91,7 @@ nav:
   - Optimizers: optim.md
   - Recipes:
       - TRPO: trpo.md
+      - MDPO: mdpo.md
       - REPS: reps.md
       - A3C: a3c.md
   - Benchmarks: benchmarks.md

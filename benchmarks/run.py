@@ -71,12 +71,19 @@ class Recipe:
 CLASSIC = {"CartPole-v1": ("config", ()), "Acrobot-v1": ("config", ("env.id=Acrobot-v1",)),
            "Pendulum-v1": ("config_pendulum", ())}
 
+MDPO = {"CartPole-v1": ("config", ()), "Acrobot-v1": ("config_acrobot", ()),
+        "Pendulum-v1": ("config_pendulum", ())}
+
 OURS = {  # adding a recipe is one entry
     "trpo": Recipe("torchrl_mirror TRPO", "recipes/trpo/train.py",
                    {**CLASSIC, "CartPole-v1": ("config_fast", ())}),
     "trpo-8envs": Recipe("torchrl_mirror TRPO, config.yaml (8 envs)", "recipes/trpo/train.py",
                          {"CartPole-v1": ("config", ())}),
     "reps": Recipe("torchrl_mirror REPS", "recipes/reps/train.py", CLASSIC),
+    "mdpo": Recipe("torchrl_mirror MDPO (reverse KL)", "recipes/mdpo/train.py", MDPO),
+    "mdpo-forward": Recipe("torchrl_mirror MDPO (forward KL)", "recipes/mdpo/train.py",
+                           {env: (name, ("loss.kl_direction=forward",))
+                            for env, (name, _) in MDPO.items()}),
     "a3c": Recipe("torchrl_mirror A3C (2 Hogwild workers)", "recipes/a3c/train.py",
                   {**CLASSIC, "Pendulum-v1": ("config", ("env.id=Pendulum-v1",))},
                   common=("eval.interval_frames={interval}", "eval.episodes={episodes}",
@@ -92,12 +99,16 @@ class Peer:
     script: str
     module: str
     envs: tuple[str, ...] = field(default=tuple(DEFAULT_ENVS))
+    ours_interpreter: bool = False  # runs in this project's interpreter, not --peer-python
 
 
 PEERS = {
     "sb3-trpo": Peer("sb3-contrib TRPO (rl-zoo)", "peers/sb3_trpo.py", "sb3_contrib"),
     "tianshou-trpo": Peer("Tianshou TRPO", "peers/tianshou_trpo.py", "tianshou"),
     "sb3-a2c": Peer("sb3 A2C (rl-zoo)", "peers/sb3_a2c.py", "stable_baselines3"),
+    "sb3-ppo": Peer("sb3 PPO (rl-zoo)", "peers/sb3_ppo.py", "stable_baselines3"),
+    "torchrl-ppo": Peer("TorchRL PPO (ClipPPOLoss, MDPO's settings)", "peers/torchrl_ppo.py",
+                        "torchrl", ours_interpreter=True),
 }
 
 
@@ -152,6 +163,8 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def peer_python(args, key: str) -> str:
+    if PEERS[key].ours_interpreter:
+        return args.peer_pythons.get(key) or sys.executable
     return args.peer_pythons.get(key) or args.peer_pythons.get("*") or sys.executable
 
 

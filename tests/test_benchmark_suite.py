@@ -137,6 +137,7 @@ def test_peer_interpreters_and_the_public_command():
     args = suite.parse_args(["--peer-python", "/x/py", "--peer-python", "tianshou-trpo=/y/py"])
     assert suite.peer_python(args, "sb3-trpo") == "/x/py"
     assert suite.peer_python(args, "tianshou-trpo") == "/y/py"
+    assert suite.peer_python(args, "torchrl-ppo") == sys.executable  # ours, not the peers'
     assert args.seeds == [0, 1, 2, 3, 4] and args.frames == suite.FRAMES
     with pytest.raises(SystemExit):
         suite.parse_args(["--peer-python", "nope=/y/py"])

@@ -1,4 +1,5 @@
-"""Running a stable-baselines3 algorithm under the protocol (used by sb3_trpo.py, sb3_a2c.py).
+"""Running a stable-baselines3 algorithm under the protocol (sb3_trpo.py, sb3_a2c.py,
+sb3_ppo.py).
 
 One ``learn()`` call, so learning-rate schedules see the whole run. The callback evaluates
 at ``on_rollout_start``: sb3 calls it after the previous ``train()``, i.e. at an update
@@ -38,8 +39,9 @@ def run(algorithm_cls, zoo: dict, args, *, library: str, algorithm: str) -> None
     hp = dict(zoo[args.env])
     n_envs, normalize = hp.pop("n_envs"), hp.pop("normalize", False)
     zoo_timesteps = hp.pop("n_timesteps")
-    if isinstance(hp.get("learning_rate"), str):  # "lin_7e-4"
-        hp["learning_rate"] = linear(float(hp["learning_rate"][4:]), zoo_timesteps, args.frames)
+    for key in ("learning_rate", "clip_range"):  # rl-zoo's "lin_7e-4"
+        if isinstance(hp.get(key), str):
+            hp[key] = linear(float(hp[key][4:]), zoo_timesteps, args.frames)
     env = make_vec_env(args.env, n_envs=n_envs, seed=args.seed)
     if normalize:
         env = VecNormalize(env, gamma=hp.get("gamma", 0.99))

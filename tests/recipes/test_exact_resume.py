@@ -1,4 +1,4 @@
-"""A resumed TRPO or REPS run is step for step the run that was never stopped: from any
+"""A resumed TRPO, MDPO or REPS run is step for step the run that was never stopped: from any
 iteration's checkpoint, and after a SIGKILL at any moment, it ends with the same
 parameters, optimizer states, evaluation curve and per-iteration records."""
 
@@ -23,9 +23,11 @@ CARTPOLE = ["env.num_envs=4", "collector.frames_per_batch=256", "eval.interval_f
 BREAKOUT = ["--config-name", "config_atari", "env.num_envs=2",
             "collector.frames_per_batch=64", "eval.interval_frames=128", "eval.episodes=2",
             "eval.max_steps=200", "logger.backend=none", "checkpoint.interval=1"]
-RECORDS = {"trpo": "behaviour", "reps": "diagnostics"}  # per-iteration rows in summary.json
+# per-iteration rows in summary.json
+RECORDS = {"trpo": "behaviour", "reps": "diagnostics", "mdpo": "behaviour"}
 STATE = {"trpo": ("actor", "critic", "critic_optimizer", "mirror_descent"),
-         "reps": ("actor", "dual", "mirror_descent", "critic", "critic_optimizer")}
+         "reps": ("actor", "dual", "mirror_descent", "critic", "critic_optimizer"),
+         "mdpo": ("actor", "critic", "critic_optimizer", "mirror_descent")}
 
 
 def _equal(a, b) -> bool:
@@ -61,6 +63,7 @@ def _checkpoint(run_dir: Path, iteration: int) -> Path:
 
 @pytest.mark.parametrize("recipe,overrides,resume_at", [
     ("trpo", [*CARTPOLE, "collector.total_frames=1024"], 2),
+    ("mdpo", [*CARTPOLE, "collector.total_frames=1024", "optim.epochs=2"], 2),
     ("reps", [*CARTPOLE, "collector.total_frames=768", "optim.dual_rounds=1",
               "optim.fit_steps=50"], 1),
     ("trpo", [*CARTPOLE, "sampling=vine", "vine.n_states=8", "vine.rollout_length=10",

@@ -28,6 +28,7 @@ def _hydra(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     ("trpo", "config_fast", "preset=fast"), ("reps", "config_atari", "env=breakout"),
     ("reps", "config_pendulum", "env=pendulum"), ("reps", "config_riverswim", "env=riverswim"),
     ("a3c", "config_atari", "env=breakout"), ("a3c", "config_garnet", "env=garnet"),
+    ("mdpo", "config_acrobot", "env=acrobot"), ("mdpo", "config_pendulum", "env=pendulum"),
 ])
 def test_each_named_config_is_its_config_group_option(recipe, config, group):
     named = OmegaConf.to_container(compose(recipe, config=config))

@@ -9,6 +9,7 @@
 | A3C's shared optimizer statistics | :func:`share_optimizer_state`, :func:`make_optimizer` |
 | resuming: state from a checkpoint, settings from the constructor | :func:`load_optimizer_state` |
 | TRPO's linear algebra | :func:`conjugate_gradient`, :func:`kl_hessian_vector_product` |
+| MDPO's annealed step size t_k (the penalty 1/t_k on D_C) | :class:`ProximalStepSize` |
 """
 
 from torchrl_mirror.optim.cg import CGInfo, conjugate_gradient
@@ -24,11 +25,14 @@ from torchrl_mirror.optim.shared import (
     share_optimizer_state,
 )
 from torchrl_mirror.optim.state import load_optimizer_state
+from torchrl_mirror.optim.step_size import STEP_SIZE_KINDS, ProximalStepSize
 from torchrl_mirror.optim.steppers import DualAveragingStepper, MirrorDescentStepper
 from torchrl_mirror.optim.trust_region import TrustRegion, TrustRegionSettings
 from torchrl_mirror.optim.update import PolicyUpdate
 
 __all__ = [
+    "ProximalStepSize",
+    "STEP_SIZE_KINDS",
     "MirrorDescent",
     "PolicyUpdate",
     "TrustRegion",

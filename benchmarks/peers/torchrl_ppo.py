@@ -1,0 +1,102 @@
+"""TorchRL's own PPO (``ClipPPOLoss``) on this project's collection path, under the protocol.
+
+    python benchmarks/peers/torchrl_ppo.py --env CartPole-v1 --seed 0 --frames 100000 --out run.json
+
+The ecosystem's PPO with everything but the policy update taken from ``recipes/mdpo``:
+the same config (``recipes/mdpo/config.yaml`` with the env's group option), envs,
+networks, TorchRL ``Collector``, GAE, critic fit and evaluation. Each iteration takes
+the same ``optim.epochs`` passes of ``optim.minibatch`` Adam steps at ``optim.lr``, on
+PPO's clipped objective (ε = 0.2, no entropy bonus) instead of MDPO's penalized one. A
+comparison with MDPO therefore isolates the update rule. Runs in this project's own
+interpreter (it needs torchrl_mirror, not the ``bench`` extra).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import torch
+from common import EVAL_SEED_OFFSET, package_versions, parse_args, write_result
+from omegaconf import OmegaConf
+from torchrl.collectors import Collector
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+from torchrl_mirror.envs import make_env  # noqa: E402
+from torchrl_mirror.models import make_actor, make_critic  # noqa: E402
+from torchrl_mirror.objectives import CriticLoss  # noqa: E402
+from torchrl_mirror.training import compose_config, fit_critic, make_evaluator  # noqa: E402
+
+GROUPS = {"CartPole-v1": "cartpole", "Acrobot-v1": "acrobot", "Pendulum-v1": "pendulum"}
+CLIP_EPSILON = 0.2
+
+
+def main() -> None:
+    args = parse_args(__doc__.splitlines()[0])
+    cfg, _ = compose_config(ROOT / "recipes" / "mdpo", "config", [f"env={GROUPS[args.env]}"])
+    torch.manual_seed(args.seed)
+    torch.set_num_threads(1)
+    env = make_env(args.env, cfg.env.num_envs, seed=args.seed)
+    obs_dim = env.observation_spec["observation"].shape[-1]
+    actor = make_actor(obs_dim, env.action_spec_unbatched, cfg.model.hidden,
+                       cfg.model.activation)
+    critic = make_critic(obs_dim, cfg.model.critic_hidden, cfg.model.activation)
+    gae = GAE(gamma=cfg.loss.gamma, lmbda=cfg.loss.gae_lambda, value_network=critic)
+    ppo = ClipPPOLoss(actor, None, clip_epsilon=CLIP_EPSILON, entropy_bonus=False,
+                      normalize_advantage=cfg.loss.normalize_advantage)
+    policy_optim = torch.optim.Adam(actor.parameters(), lr=cfg.optim.lr)
+    critic_loss = CriticLoss(critic)
+    critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.optim.critic_lr)
+    collector = Collector(env, actor, frames_per_batch=cfg.collector.frames_per_batch,
+                          total_frames=args.frames, auto_register_policy_transforms=False,
+                          track_traj_ids=False)
+    evaluate = make_evaluator(actor, args.env, args.episodes, cfg.eval.max_steps,
+                              seed=args.seed + EVAL_SEED_OFFSET)
+    generator = torch.Generator().manual_seed(args.seed)
+
+    curve, eval_seconds, next_eval, frames = [], 0.0, 0, 0
+    start = time.perf_counter()
+
+    def maybe_evaluate(force: bool = False) -> None:
+        nonlocal eval_seconds, next_eval
+        if frames < next_eval and not force:
+            return
+        began = time.perf_counter()
+        curve.append((frames, float(evaluate())))
+        eval_seconds += time.perf_counter() - began
+        while next_eval <= frames:
+            next_eval += args.interval
+
+    maybe_evaluate()
+    for batch in collector:
+        frames += batch.numel()
+        with torch.no_grad():
+            gae(batch)
+        flat = batch.reshape(-1)
+        for _ in range(cfg.optim.epochs):
+            order = torch.randperm(flat.numel(), generator=generator)
+            for first in range(0, flat.numel(), cfg.optim.minibatch):
+                loss = ppo(flat[order[first:first + cfg.optim.minibatch]])["loss_objective"]
+                policy_optim.zero_grad()
+                loss.backward()
+                policy_optim.step()
+        fit_critic(critic_loss, critic_optim, flat, cfg.optim.critic_epochs,
+                   cfg.optim.critic_minibatch)
+        maybe_evaluate()
+    collector.shutdown()
+    wall = time.perf_counter() - start - eval_seconds
+    if curve[-1][0] != frames:
+        maybe_evaluate(force=True)
+    settings = {"recipe_config": "recipes/mdpo/config.yaml", "env_group": GROUPS[args.env],
+                "clip_epsilon": CLIP_EPSILON, **OmegaConf.to_container(cfg.optim)}
+    write_result(args.out, library="torchrl", algorithm="PPO (ClipPPOLoss)", env=args.env,
+                 seed=args.seed, frames=frames, wall_s=wall, curve=curve, settings=settings,
+                 versions=package_versions("torchrl", "tensordict", "torch", "gymnasium"))
+
+
+if __name__ == "__main__":
+    main()

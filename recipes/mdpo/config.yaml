@@ -1,0 +1,70 @@
+# MDPO on CartPole-v1: recipes/mdpo/train.py. Override any field with key=value, e.g.
+#   python recipes/mdpo/train.py loss.kl_direction=forward collector.total_frames=50000
+# and choose the run folder with hydra.run.dir=DIR (default outputs/mdpo/<date_time>).
+
+defaults:
+  - _self_
+  - env: cartpole   # env=acrobot|cartpole|pendulum
+  - override hydra/launcher: joblib  # --multirun: parallel jobs, one per core
+
+seed: 0
+device: auto                 # auto (CUDA when present, else CPU) | cpu | cuda
+threads: 1                   # torch CPU threads
+
+env:
+  id: CartPole-v1            # any gymnasium id
+  num_envs: 8                # copies stepped together in one SyncVectorEnv
+
+collector:
+  frames_per_batch: 1024     # frames per MDPO iteration, all copies together
+  total_frames: 100000
+
+model:
+  policy: auto               # auto (from the action space) | categorical | gaussian
+  hidden: [64, 64]           # policy MLP
+  activation: tanh           # tanh | relu | elu
+  critic_hidden: [64, 64]
+
+loss:
+  gamma: 0.99                # discount of the GAE advantages
+  gae_lambda: 0.95
+  kl_direction: reverse      # reverse: KL(π‖π_k), on-policy MDPO's penalty and the
+                             # unified view's D_C (eqs. 33-35) | forward: KL(π_k‖π)
+  normalize_advantage: true
+
+step_size:                   # t_k: the penalty on D_C is 1/t_k (Tomar et al. 2020)
+  schedule: linear           # linear: t_k = initial · (1 − (k−1)/K), MDPO's | constant
+  initial: 1.0               # t_0
+
+optim:
+  lr: 0.0003                 # Adam on the policy
+  epochs: 10                 # passes over each batch (the proximal step's inner steps)
+  minibatch: 64              # rows per policy minibatch
+  critic_lr: 0.001           # Adam on the value network
+  critic_epochs: 10
+  critic_minibatch: 64
+
+eval:
+  interval_frames: 5000      # deterministic evaluation every this many frames (and at 0)
+  episodes: 10               # episodes per evaluation, on envs seeded seed + 10000
+  max_steps: 500             # step cap per evaluation episode
+  policy: mode               # mode: the deterministic action (the protocol) | sample: π's draw
+
+logger:
+  backend: csv               # csv | tensorboard | wandb | mlflow | trackio | none
+                             # (TorchRL's get_logger; those but csv need their package)
+  project: torchrl_mirror    # the wandb / trackio project
+  offline: true              # wandb: write locally, upload later with `wandb sync`
+
+checkpoint:
+  interval: 10               # iterations between checkpoints (0: only at the end)
+  resume: null               # a checkpoint file, or a run's checkpoints/ folder
+
+hydra:                       # where a run (and a --multirun sweep) writes its folders
+  job:
+    name: mdpo                # --help's title, the log file's name
+  run:
+    dir: outputs/mdpo/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/mdpo/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}

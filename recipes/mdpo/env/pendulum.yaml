@@ -1,0 +1,20 @@
+# @package _global_
+# MDPO on Pendulum-v1 with a diagonal Gaussian policy (state-independent log-std).
+# Only the differences from config.yaml.
+env:
+  id: Pendulum-v1
+  num_envs: 8
+
+collector:
+  frames_per_batch: 2048
+
+loss:
+  gamma: 0.95
+  gae_lambda: 0.95
+
+optim:
+  critic_lr: 0.003
+
+eval:
+  interval_frames: 5000
+  max_steps: 200              # Pendulum episodes are 200 steps

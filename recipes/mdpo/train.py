@@ -1,0 +1,213 @@
+"""MDPO: mirror descent with the conditional divergence D_C as a penalty (report eq. 24).
+
+Each iteration k of K collects ``collector.frames_per_batch`` frames with the current
+policy π_k, estimates advantages with TorchRL's GAE, and takes ``optim.epochs`` passes of
+minibatch Adam steps on
+
+    −surrogate(π) + (1/t_k) · D_C(π ‖ π_k),
+
+the proximal (penalized) mirror-descent step of Tomar, Shani, Efroni & Ghavamzadeh
+(2020), with their annealed step size t_k = t_0 (1 − (k−1)/K) (``step_size.schedule``).
+Then it fits the value network, as TRPO does. ``loss.kl_direction`` chooses the
+penalty: ``reverse`` KL(π‖π_k), on-policy MDPO's and the unified view's D_C (the
+default), or ``forward`` KL(π_k‖π), TRPO's.
+
+    python recipes/mdpo/train.py                                  # CartPole-v1
+    python recipes/mdpo/train.py env=pendulum                     # Gaussian policy
+    python recipes/mdpo/train.py -m loss.kl_direction=reverse,forward seed=0,1,2
+    python recipes/mdpo/train.py checkpoint.resume=outputs/mdpo/<run>/checkpoints
+
+Writes config.yaml, summary.json, learning_curve.png, the logger's files and
+checkpoints/ to the run folder (hydra.run.dir=DIR to choose it).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+from torchrl.collectors import Collector
+from torchrl.objectives.value import GAE
+
+from torchrl_mirror.envs import make_env
+from torchrl_mirror.models import ACTIVATIONS, make_critic
+from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, SurrogateLoss
+from torchrl_mirror.optim import (
+    STEP_SIZE_KINDS,
+    MirrorDescent,
+    ProximalStepSize,
+    load_optimizer_state,
+)
+from torchrl_mirror.training import (
+    EvalCurve,
+    RunFolder,
+    Tracker,
+    changed_settings,
+    check,
+    check_common,
+    check_same_env,
+    configured_actor,
+    env_options,
+    fit_critic,
+    hydra_main,
+    load_checkpoint,
+    load_runtime_state,
+    logger_options,
+    make_evaluator,
+    parameter_checksum,
+    resolve_device,
+    rng_state,
+    runtime_state,
+    save_checkpoint,
+    saved_runtime,
+)
+
+
+def check_config(cfg: DictConfig) -> None:
+    """Every setting that can be checked before any work, with a message naming it."""
+    check_common(cfg)
+    check(cfg.model.activation in ACTIVATIONS, "model.activation",
+          f"one of {sorted(ACTIVATIONS)}, got {cfg.model.activation!r}")
+    check(0 < cfg.loss.gamma <= 1, "loss.gamma", f"must be in (0, 1], got {cfg.loss.gamma}")
+    check(0 <= cfg.loss.gae_lambda <= 1, "loss.gae_lambda",
+          f"must be in [0, 1], got {cfg.loss.gae_lambda}")
+    check(cfg.loss.kl_direction in ("forward", "reverse"), "loss.kl_direction",
+          f"forward or reverse, got {cfg.loss.kl_direction!r}")
+    check(cfg.step_size.schedule in STEP_SIZE_KINDS, "step_size.schedule",
+          f"one of {list(STEP_SIZE_KINDS)}, got {cfg.step_size.schedule!r}")
+    check(cfg.step_size.initial > 0, "step_size.initial",
+          f"must be > 0, got {cfg.step_size.initial}")
+    for key in ("lr", "epochs", "minibatch", "critic_lr", "critic_epochs", "critic_minibatch"):
+        check(cfg.optim[key] > 0, f"optim.{key}", f"must be > 0, got {cfg.optim[key]}")
+
+
+def train(cfg: DictConfig, run: RunFolder) -> dict:
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    device = resolve_device(cfg.device)
+
+    # 1. environments: training copies, and separate evaluation copies seeded seed + 10000
+    env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device,
+                   **env_options(cfg))
+    obs_dim = env.observation_spec["observation"].shape[-1]
+
+    # 2. policy and value networks
+    actor = configured_actor(cfg, obs_dim, env.action_spec_unbatched).to(device)
+    critic = make_critic(obs_dim, cfg.model.critic_hidden, cfg.model.activation).to(device)
+
+    # 3. losses: GAE advantages, the surrogate (eq. 43), D_C as the penalty, the critic
+    gae = GAE(gamma=cfg.loss.gamma, lmbda=cfg.loss.gae_lambda, value_network=critic)
+    surrogate = SurrogateLoss(actor, normalize_advantage=cfg.loss.normalize_advantage)
+    divergence = ConditionalDivergenceLoss(actor, direction=cfg.loss.kl_direction)
+    critic_loss = CriticLoss(critic)
+
+    # 4. optimizers: mirror descent in proximal mode for the policy (Adam inside), its
+    #    step-size schedule t_k over the run's K iterations, Adam for the critic
+    mdpo = MirrorDescent(surrogate, divergence, mode="proximal", lr=cfg.optim.lr,
+                         epochs=cfg.optim.epochs, minibatch_size=cfg.optim.minibatch,
+                         seed=cfg.seed)
+    iterations = -(-cfg.collector.total_frames // cfg.collector.frames_per_batch)
+    step_size = ProximalStepSize(iterations, initial=cfg.step_size.initial,
+                                 kind=cfg.step_size.schedule)
+    critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.optim.critic_lr)
+
+    # 5. resume: parameters, optimizer states, counters and evaluation curve now; the
+    #    collection's, the evaluation's and the RNG state once they are built (step 6)
+    frames, iteration, curve, resumed_from, behaviour, state = 0, 0, EvalCurve(), None, [], None
+    if cfg.checkpoint.resume is not None:
+        state = load_checkpoint(cfg.checkpoint.resume)
+        check_same_env(state, cfg)
+        changed_settings(state, cfg)  # one line each; this run's settings are the ones used
+        actor.load_state_dict(state["actor"])
+        critic.load_state_dict(state["critic"])
+        load_optimizer_state(critic_optim, state["critic_optimizer"])
+        mdpo.load_state_dict(state["mirror_descent"])
+        frames, iteration = state["frames"], state["iteration"]
+        curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
+        behaviour = state["behaviour"]
+        resumed_from = {"frames": frames, "iteration": iteration,
+                        "actor_checksum": parameter_checksum(actor)}
+        check(frames < cfg.collector.total_frames, "collector.total_frames",
+              f"the checkpoint is already at {frames} frames")
+
+    def checkpoint(runtime: dict) -> None:
+        save_checkpoint(run.checkpoints / f"iteration_{iteration:06d}.pt", {
+            "frames": frames, "iteration": iteration, "eval_curve": curve.points,
+            "behaviour": behaviour,
+            "actor": actor.state_dict(), "critic": critic.state_dict(),
+            "critic_optimizer": critic_optim.state_dict(),
+            "mirror_descent": mdpo.state_dict(),
+            "runtime": runtime,  # envs, pending observations, RNG: an exact resume
+            "config": OmegaConf.to_container(cfg),
+        })
+
+    # 6. TorchRL's collector, the evaluation envs, and the run's tracker (progress bar,
+    #    logger, evaluation); then the runtime state of a resumed run, the RNG last
+    collector = Collector(
+        env, actor, frames_per_batch=cfg.collector.frames_per_batch,
+        total_frames=cfg.collector.total_frames - frames, device=device,
+        auto_register_policy_transforms=False, track_traj_ids=False,
+    )
+    evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
+                              seed=cfg.seed + 10_000, device=device, policy=cfg.eval.policy,
+                              **env_options(cfg))
+    tracker = Tracker(
+        run, algorithm=f"mdpo ({cfg.loss.kl_direction} KL, {cfg.step_size.schedule} t_k)",
+        env_id=cfg.env.id, total_frames=cfg.collector.total_frames, evaluate=evaluate,
+        eval_interval=cfg.eval.interval_frames, **logger_options(cfg),
+        frames=frames, curve=curve,
+    )
+
+    def runtime() -> dict:
+        return runtime_state(collector=collector, evaluator=evaluate)
+
+    if state is not None:
+        load_runtime_state(saved_runtime(state), collector=collector, evaluator=evaluate)
+    tracker.start()
+
+    # 7. the loop: collect → GAE → penalty 1/t_k → proximal step → critic fit → evaluate
+    for batch in collector:
+        new_frames = batch.numel()
+        iteration += 1
+        with torch.no_grad():
+            gae(batch)  # writes "advantage" and "value_target"
+        flat = batch.reshape(-1)
+        penalty = step_size.apply(divergence, iteration)
+        info = mdpo.step(batch)
+        fit_critic(critic_loss, critic_optim, flat, cfg.optim.critic_epochs,
+                   cfg.optim.critic_minibatch)
+        with torch.no_grad():
+            entropy = surrogate.current_dist(flat).entropy().mean().item()
+        behaviour.append({"frames": frames + new_frames, "policy_entropy": entropy,
+                          "kl": float(info["kl"]), "penalty": penalty})
+        done = batch["next", "done"].squeeze(-1)
+        postfix = {"kl": float(info["kl"])}
+        if done.any():
+            postfix["train_return"] = batch["next", "episode_reward"][done].mean().item()
+        tracker.update(new_frames, **postfix)  # evaluates when due
+        frames = tracker.frames
+        tracker.log({key: float(info[key]) for key in ("kl", "surrogate_after", "loss")}
+                    | {"policy_entropy": entropy, "penalty": penalty})
+        if cfg.checkpoint.interval and iteration % cfg.checkpoint.interval == 0:
+            checkpoint(runtime())
+    final_runtime = runtime()  # before shutdown closes the envs
+    collector.shutdown()
+
+    # 8. summary.json (after the last evaluation) and the learning curve, then the
+    #    final checkpoint, whose curve then has that evaluation
+    summary = tracker.finish(
+        title=f"MDPO ({cfg.loss.kl_direction} KL) on {cfg.env.id}",
+        resumed_from=resumed_from,
+        behaviour=behaviour,  # per iteration: policy entropy, KL to π_k, penalty 1/t_k
+    )
+    final_runtime |= {"evaluator": evaluate.state_dict(), "rng": rng_state()}  # after it
+    checkpoint(final_runtime)
+    print(f"final eval return {summary['final_eval_return']:.1f} "
+          f"(best {summary['best_eval_return']:.1f}) after {frames} frames; "
+          f"run folder {run.path}")
+    return summary
+
+
+if __name__ == "__main__":
+    hydra_main(Path(__file__).parent, "config", check_config, train)

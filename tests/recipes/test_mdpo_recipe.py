@@ -1,0 +1,101 @@
+"""recipes/mdpo end to end: it learns, both KL directions run, it resumes, and it rejects
+bad settings cleanly."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from omegaconf import OmegaConf
+from recipe_cli import (
+    assert_one_line_error,
+    check_config_error,
+    compose,
+    options_first,
+    run_in_process,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "recipes" / "mdpo" / "train.py"
+SMALL = ["env.num_envs=8", "collector.frames_per_batch=1024", "eval.episodes=5",
+         "eval.interval_frames=4096", "logger.backend=csv"]
+
+
+def _summary(run_dir: Path) -> dict:
+    return json.loads((run_dir / "summary.json").read_text())
+
+
+def test_cartpole_return_rises_within_a_small_budget(tmp_path):
+    code, err = run_in_process("mdpo", tmp_path / "run", *SMALL, "collector.total_frames=12288")
+    assert code == 0, err[-2000:]
+    summary = _summary(tmp_path / "run")
+    curve = summary["eval_curve"]
+    assert curve[0][0] == 0 and summary["frames"] == 12288
+    assert summary["best_eval_return"] > curve[0][1] + 100  # random play scores ~10-20
+    assert summary["algorithm"] == "mdpo (reverse KL, linear t_k)"
+    penalties = [row["penalty"] for row in summary["behaviour"]]
+    assert penalties[0] == 1.0 and penalties == sorted(penalties)  # 1/t_k grows
+    assert penalties[-1] == pytest.approx(12.0)  # K = 12 iterations: t_K = t_0 / 12
+    assert (tmp_path / "run" / "mdpo" / "scalars" / "train" / "penalty.csv").exists()
+
+
+def test_the_defaults_are_on_policy_mdpo():
+    cfg = compose("mdpo")
+    assert cfg.loss.kl_direction == "reverse" and cfg.step_size.schedule == "linear"
+    assert compose("mdpo", "env=pendulum").env.id == "Pendulum-v1"
+    assert compose("mdpo", config="config_acrobot") == compose("mdpo", "env=acrobot")
+
+
+@pytest.mark.parametrize("override,message", [
+    ("optim.lr=0", "optim.lr: must be > 0, got 0"),
+    ("optim.epochs=0", "optim.epochs: must be > 0, got 0"),
+    ("loss.kl_direction=sideways", "loss.kl_direction: forward or reverse, got 'sideways'"),
+    ("step_size.schedule=cosine",
+     "step_size.schedule: one of ['linear', 'constant'], got 'cosine'"),
+    ("step_size.initial=-1", "step_size.initial: must be > 0, got -1"),
+    ("loss.gae_lambda=2", "loss.gae_lambda: must be in [0, 1], got 2"),
+    ("collector.frames_per_batch=1001",
+     "collector.frames_per_batch: must be a positive multiple of env.num_envs=8, got 1001"),
+])
+def test_check_config_names_the_bad_setting(override, message):
+    assert check_config_error("mdpo", override) == message
+
+
+def test_a_wrong_type_stops_with_one_line_and_no_folder(tmp_path):
+    code, stderr = run_in_process("mdpo", tmp_path / "run", "optim.epochs=ten")
+    assert_one_line_error(code, stderr, "optim.epochs: must be an integer, got 'ten'",
+                          tmp_path / "run")
+
+
+@pytest.mark.slow
+def test_the_command_line_runs_both_directions_as_one_multirun(tmp_path):
+    sweep = tmp_path / "sweep"
+    proc = subprocess.run(
+        [sys.executable, str(SCRIPT), "-m", "loss.kl_direction=reverse,forward",
+         f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=${loss.kl_direction}",
+         *SMALL, "collector.total_frames=8192", "logger.backend=none"],
+        capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for direction in ("reverse", "forward"):
+        summary = _summary(sweep / direction)
+        assert summary["algorithm"] == f"mdpo ({direction} KL, linear t_k)"
+        assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 50
+    bad = subprocess.run([sys.executable, str(SCRIPT), *options_first(
+        f"hydra.run.dir={tmp_path / 'bad'}", "step_size.initial=0")],
+        capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert_one_line_error(bad.returncode, bad.stderr, "step_size.initial: must be > 0, got 0",
+                          tmp_path / "bad")
+
+
+@pytest.mark.slow
+def test_pendulum_gaussian_policy_improves(tmp_path):
+    code, err = run_in_process("mdpo", tmp_path / "run", "env=pendulum",
+                               "collector.total_frames=40960", "eval.interval_frames=10240",
+                               "eval.episodes=5", "logger.backend=none")
+    assert code == 0, err[-2000:]
+    curve = _summary(tmp_path / "run")["eval_curve"]
+    assert max(r for _, r in curve[1:]) > curve[0][1] + 300  # random play: about −1,200
+    assert OmegaConf.load(tmp_path / "run" / "config.yaml").model.policy == "auto"
