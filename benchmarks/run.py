@@ -121,6 +121,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--libraries", default=",".join([*OURS, *PEERS]),
                    help=f"comma-separated, from {[*OURS, *PEERS]}")
     p.add_argument("--seeds", type=int, default=None, help="number of seeds (5; 1 with --quick)")
+    p.add_argument("--first-seed", type=int, default=0,
+                   help="seeds are FIRST..FIRST+N-1 (e.g. 5 for held-out seeds 5-9)")
     p.add_argument("--frames", type=int, default=None,
                    help=f"frame budget per run ({FRAMES:,}; {QUICK_FRAMES:,} with --quick)")
     p.add_argument("--quick", action="store_true", help="smoke check: 1 seed, fewer frames")
@@ -146,7 +148,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     for lib in args.libraries:
         if lib not in OURS and lib not in PEERS:
             p.error(f"--libraries: unknown {lib!r}; choose from {[*OURS, *PEERS]}")
-    args.seeds = list(range(args.seeds if args.seeds else (1 if args.quick else 5)))
+    count = args.seeds if args.seeds else (1 if args.quick else 5)
+    args.seeds = list(range(args.first_seed, args.first_seed + count))
     args.frames = args.frames or (QUICK_FRAMES if args.quick else FRAMES)
     args.out = args.out or HERE / "results" / ("quick" if args.quick else "suite")
     if args.no_docs:

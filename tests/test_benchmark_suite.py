@@ -139,6 +139,7 @@ def test_peer_interpreters_and_the_public_command():
     assert suite.peer_python(args, "tianshou-trpo") == "/y/py"
     assert suite.peer_python(args, "torchrl-ppo") == sys.executable  # ours, not the peers'
     assert args.seeds == [0, 1, 2, 3, 4] and args.frames == suite.FRAMES
+    assert suite.parse_args(["--seeds", "3", "--first-seed", "5"]).seeds == [5, 6, 7]
     with pytest.raises(SystemExit):
         suite.parse_args(["--peer-python", "nope=/y/py"])
     with pytest.raises(SystemExit):

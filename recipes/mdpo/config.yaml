@@ -13,10 +13,10 @@ threads: 1                   # torch CPU threads
 
 env:
   id: CartPole-v1            # any gymnasium id
-  num_envs: 8                # copies stepped together in one SyncVectorEnv
+  num_envs: 32               # copies stepped together in one SyncVectorEnv
 
 collector:
-  frames_per_batch: 1024     # frames per MDPO iteration, all copies together
+  frames_per_batch: 2048     # frames per MDPO iteration, all copies together (64 each)
   total_frames: 100000
 
 model:
@@ -36,13 +36,13 @@ step_size:                   # t_k: the penalty on D_C is 1/t_k (Tomar et al. 20
   schedule: linear           # linear: t_k = initial · (1 − (k−1)/K), MDPO's | constant
   initial: 1.0               # t_0
 
-optim:
-  lr: 0.0003                 # Adam on the policy
+optim:                       # tuned on CartPole-v1 seeds 0-2 (docs/mdpo.md)
+  lr: 0.001                  # Adam on the policy
   epochs: 10                 # passes over each batch (the proximal step's inner steps)
-  minibatch: 64              # rows per policy minibatch
+  minibatch: 1024            # rows per policy minibatch: 2 steps per pass, 20 per batch
   critic_lr: 0.001           # Adam on the value network
   critic_epochs: 10
-  critic_minibatch: 64
+  critic_minibatch: 512
 
 eval:
   interval_frames: 5000      # deterministic evaluation every this many frames (and at 0)

@@ -20,8 +20,7 @@ from recipe_cli import (
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "recipes" / "mdpo" / "train.py"
-SMALL = ["env.num_envs=8", "collector.frames_per_batch=1024", "eval.episodes=5",
-         "eval.interval_frames=4096", "logger.backend=csv"]
+SMALL = ["eval.episodes=5", "eval.interval_frames=4096", "logger.backend=csv"]
 
 
 def _summary(run_dir: Path) -> dict:
@@ -33,12 +32,12 @@ def test_cartpole_return_rises_within_a_small_budget(tmp_path):
     assert code == 0, err[-2000:]
     summary = _summary(tmp_path / "run")
     curve = summary["eval_curve"]
-    assert curve[0][0] == 0 and summary["frames"] == 12288
+    assert curve[0][0] == 0 and summary["frames"] == 12288  # 6 iterations of 2,048
     assert summary["best_eval_return"] > curve[0][1] + 100  # random play scores ~10-20
     assert summary["algorithm"] == "mdpo (reverse KL, linear t_k)"
     penalties = [row["penalty"] for row in summary["behaviour"]]
     assert penalties[0] == 1.0 and penalties == sorted(penalties)  # 1/t_k grows
-    assert penalties[-1] == pytest.approx(12.0)  # K = 12 iterations: t_K = t_0 / 12
+    assert penalties[-1] == pytest.approx(6.0)  # K = 6 iterations: t_K = t_0 / 6
     assert (tmp_path / "run" / "mdpo" / "scalars" / "train" / "penalty.csv").exists()
 
 
@@ -58,7 +57,7 @@ def test_the_defaults_are_on_policy_mdpo():
     ("step_size.initial=-1", "step_size.initial: must be > 0, got -1"),
     ("loss.gae_lambda=2", "loss.gae_lambda: must be in [0, 1], got 2"),
     ("collector.frames_per_batch=1001",
-     "collector.frames_per_batch: must be a positive multiple of env.num_envs=8, got 1001"),
+     "collector.frames_per_batch: must be a positive multiple of env.num_envs=32, got 1001"),
 ])
 def test_check_config_names_the_bad_setting(override, message):
     assert check_config_error("mdpo", override) == message

@@ -3,10 +3,7 @@
 # Only the differences from config.yaml.
 env:
   id: Pendulum-v1
-  num_envs: 8
-
-collector:
-  frames_per_batch: 2048
+  num_envs: 8                 # 256 steps per copy and batch (episodes are 200 steps)
 
 loss:
   gamma: 0.95
