@@ -193,7 +193,8 @@ def section(runs: list[dict], meta: dict, folder: Path, docs: Path | None) -> st
     """The markdown the docs show: provenance, tables, curves, extra saved results."""
     rel = (lambda p: os.path.relpath(p, Path(docs).parent)) if docs else (lambda p: Path(p).name)
     lines = [
-        f"Generated {meta['date']} by `{meta['command']}`.",
+        f"Generated {meta['date']} at commit {meta.get('commit', 'unknown')} by "
+        f"`{meta['command']}`.",
         "",
         f"- Machine: {meta['machine']['cpu']}, {meta['machine']['cores']} cores, "
         f"{meta['machine']['system']}; one torch thread per run; {_schedule(meta)}",

@@ -306,6 +306,18 @@ def machine() -> dict:
                       f"{platform.python_version()}"}
 
 
+def git_commit() -> str:
+    """The commit the suite ran on (``-dirty`` when the tree had changes), or "unknown"."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=ROOT,
+                              capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("-dirty" if dirty else "")
+
+
 def our_versions() -> dict:
     out = {}
     for name in ("torchrl-mirror", "torchrl", "tensordict", "torch", "gymnasium", "ale-py"):
@@ -385,7 +397,8 @@ def main(argv=None) -> dict:
                             f.write(json.dumps({"library": lib, "env": env,
                                                 "seed": record["seed"], "frames": frame,
                                                 "eval_return": ret}) + "\n")
-    meta = {"date": str(date.today()), "command": public_command(list(argv)),
+    meta = {"date": str(date.today()), "commit": git_commit(),
+            "command": public_command(list(argv)),
             "machine": machine(), "versions": our_versions(), "peer_versions": peer_versions,
             "seeds": args.seeds, "frames": args.frames, "envs": args.envs,
             "libraries": libs, "launcher": args.launcher, "skipped": skipped,
