@@ -189,7 +189,8 @@ def _schedule(meta: dict) -> str:
             "frames/s and wall times are **not comparable** with the peers'.")
 
 
-def section(runs: list[dict], meta: dict, folder: Path, docs: Path | None) -> str:
+def section(runs: list[dict], meta: dict, folder: Path, docs: Path | None,
+            extras: bool = True) -> str:
     """The markdown the docs show: provenance, tables, curves, extra saved results."""
     rel = (lambda p: os.path.relpath(p, Path(docs).parent)) if docs else (lambda p: Path(p).name)
     lines = [
@@ -210,7 +211,7 @@ def section(runs: list[dict], meta: dict, folder: Path, docs: Path | None) -> st
     lines += [tables(runs), failures(runs)]
     for png in sorted(Path(folder).glob("curves_*.png")):
         lines += [f"![{png.stem}]({rel(png)})", ""]
-    for extra in meta.get("extras", []):
+    for extra in meta.get("extras", []) if extras else []:
         p = ROOT / extra  # absolute paths stay as they are
         if p.exists():
             lines += [f"#### `{rel(p)}`", "", p.read_text().strip(), ""]
@@ -234,10 +235,12 @@ def update_docs(docs: Path, body: str) -> None:
     Path(docs).write_text(text)
 
 
-def render(folder: Path, meta: dict, docs: Path | None = None) -> str:
+def render(folder: Path, meta: dict, docs: Path | None = None, extras: bool = True) -> str:
+    """Tables and curves from ``folder``'s runs into ``suite.md`` (and ``docs``'s generated
+    section); ``extras=False`` leaves out the saved cost and ceiling results."""
     runs = load_runs(folder)
     plot(runs, folder)
-    body = section(runs, meta, folder, docs)
+    body = section(runs, meta, folder, docs, extras)
     (Path(folder) / "suite.md").write_text(body)
     (Path(folder) / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
     if docs is not None:
@@ -249,9 +252,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folder", type=Path)
     parser.add_argument("--docs", type=Path, default=None)
+    parser.add_argument("--no-extras", action="store_true",
+                        help="leave out the saved cost and collection-ceiling results")
     args = parser.parse_args()
     meta = json.loads((args.folder / "meta.json").read_text())
-    print(render(args.folder, meta, args.docs))
+    print(render(args.folder, meta, args.docs, extras=not args.no_extras))
 
 
 if __name__ == "__main__":

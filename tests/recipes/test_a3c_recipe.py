@@ -235,13 +235,15 @@ def test_compare_variants_is_one_multirun_of_the_three_experiments(tmp_path):
     proc = subprocess.run(
         [sys.executable, str(ROOT / "recipes" / "a3c" / "compare_variants.py"), "--out",
          str(out), "--", "collector.total_frames=1000", "eval.interval_frames=500",
-         "eval.episodes=2", "logger.backend=none", "checkpoint.interval_frames=0"],
+         "eval.episodes=2", "logger.backend=none", "checkpoint.interval_frames=0",
+         "workers=1"],  # the sweep's mechanics, not Hogwild: 1-worker jobs, cores at once
         capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-3000:]
     from omegaconf import OmegaConf
 
     sweep = OmegaConf.load(out / "multirun.yaml")
     assert "JoblibLauncher" in sweep.hydra.launcher._target_
+    assert sweep.hydra.launcher.n_jobs == "${jobs_per_machine:${workers}}"
     configs = {name: OmegaConf.load(out / name / "config.yaml")
                for name in ("a3c", "a3c_high_entropy", "dual_averaging")}
     assert [c.variant for c in configs.values()] == ["a3c", "a3c", "dual_averaging"]

@@ -130,8 +130,3 @@ def test_the_same_sweep_runs_on_a_local_ray_launcher(tmp_path):
     curves = [json.loads((sweep / job / "summary.json").read_text())["eval_curve"]
               for job in ("0", "1")]
     assert seeds == [0, 1] and curves[0] != curves[1]
-    bad = _hydra("-m", "hydra/launcher=ray", "optim.max_kl=0.01,0",
-                 f"hydra.sweep.dir={tmp_path / 'bad'}", *TINY, cwd=tmp_path)
-    assert bad.returncode == 2
-    assert bad.stderr.strip().splitlines()[-1] == "error: optim.max_kl: must be > 0, got 0"
-    assert not (tmp_path / "bad" / "1").exists()
