@@ -30,7 +30,8 @@ from torchrl_mirror.objectives import ConditionalDivergenceLoss, SurrogateLoss
 from torchrl_mirror.optim import MirrorDescent
 
 
-def seed_policy(n_actions: int = 4) -> ProbabilisticActor:
+def reports_policy(n_actions: int = 4) -> ProbabilisticActor:
+    """The report's Atari policy: 64×64 grayscale pixels → 64 tanh units → logits."""
     net = torch.nn.Sequential(
         torch.nn.Linear(64 * 64, 64), torch.nn.Tanh(), torch.nn.Linear(64, n_actions)
     )
@@ -63,7 +64,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
 
-    actor = seed_policy()
+    actor = reports_policy()
     n_params = sum(p.numel() for p in actor.parameters())
     batch = TensorDict({"observation": torch.rand(args.batch, 64 * 64)}, [args.batch])
     with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):

@@ -177,7 +177,7 @@ def test_pendulum_gaussian_policy_improves(tmp_path):
 
 
 @pytest.mark.slow
-def test_atari_config_builds_the_seed_policy_and_steps(tmp_path):
+def test_atari_config_builds_the_reports_policy_and_steps(tmp_path):
     proc = run(tmp_path / "run", "--config-name", "config_atari", "collector.total_frames=1024",
                "collector.frames_per_batch=512", "env.num_envs=4", "eval.episodes=1",
                "eval.max_steps=20", "optim.critic_epochs=1", timeout=300)
