@@ -5,7 +5,8 @@
 defaults:
   - _self_
   - env: cartpole   # env=breakout|cartpole|garnet
-  - override hydra/launcher: joblib  # --multirun: parallel jobs, one per core
+  - override hydra/launcher: joblib_one_job  # --multirun: joblib, one job at a time (a job
+                                            # starts its own worker processes)
 
 seed: 0
 device: cpu                  # the workers and the learner run on the CPU (shared memory)
@@ -72,8 +73,6 @@ checkpoint:
 hydra:                       # where a run (and a --multirun sweep) writes its folders
   job:
     name: a3c                # --help's title, the log file's name
-  launcher:
-    n_jobs: ${jobs_per_machine:${workers}}  # a job runs `workers` processes: cores // workers at once
   run:
     dir: outputs/a3c/${now:%Y-%m-%d_%H-%M-%S}
   sweep:

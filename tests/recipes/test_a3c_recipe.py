@@ -216,17 +216,15 @@ def test_each_experiment_is_the_setting_it_names():
     assert da.variant == "dual_averaging" and da.env.id == base.env.id
 
 
-def test_a3c_sweeps_run_as_many_jobs_as_the_cores_hold_two_worker_runs():
+def test_a3c_sweeps_run_one_job_at_a_time():
+    """An A3C job starts its worker processes from the recipe script (its ``__main__``),
+    which a joblib worker process cannot pickle: the launcher runs one job at a time."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
-    from torchrl_mirror.training.cli import jobs_per_machine
-
     with initialize_config_dir(config_dir=str(SCRIPT.parent), version_base="1.3"):
-        for workers in (1, 2, 3):
-            cfg = hydra_compose("config", [f"workers={workers}"], return_hydra_config=True)
-            assert cfg.hydra.launcher.n_jobs == jobs_per_machine(workers)
-    assert jobs_per_machine(2) == max(1, (os.cpu_count() or 1) // 2)
+        cfg = hydra_compose("config", ["workers=1"], return_hydra_config=True)
+    assert cfg.hydra.launcher.n_jobs == 1
 
 
 @pytest.mark.slow
@@ -235,15 +233,14 @@ def test_compare_variants_is_one_multirun_of_the_three_experiments(tmp_path):
     proc = subprocess.run(
         [sys.executable, str(ROOT / "recipes" / "a3c" / "compare_variants.py"), "--out",
          str(out), "--", "collector.total_frames=1000", "eval.interval_frames=500",
-         "eval.episodes=2", "logger.backend=none", "checkpoint.interval_frames=0",
-         "workers=1"],  # the sweep's mechanics, not Hogwild: 1-worker jobs, cores at once
+         "eval.episodes=2", "logger.backend=none", "checkpoint.interval_frames=0"],
         capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-3000:]
     from omegaconf import OmegaConf
 
     sweep = OmegaConf.load(out / "multirun.yaml")
     assert "JoblibLauncher" in sweep.hydra.launcher._target_
-    assert sweep.hydra.launcher.n_jobs == "${jobs_per_machine:${workers}}"
+    assert sweep.hydra.launcher.n_jobs == 1
     configs = {name: OmegaConf.load(out / name / "config.yaml")
                for name in ("a3c", "a3c_high_entropy", "dual_averaging")}
     assert [c.variant for c in configs.values()] == ["a3c", "a3c", "dual_averaging"]

@@ -23,7 +23,6 @@ folder behind.
 
 from __future__ import annotations
 
-import os
 import shutil
 import sys
 from collections.abc import Callable, Sequence
@@ -118,27 +117,6 @@ def _job(cfg: DictConfig, run_dir: Path, config_dir: Path,
     except (ConfigError, HydraException, OmegaConfBaseException):
         _remove_setup(run_dir, setup_files)
         raise
-
-
-def jobs_per_machine(cores_per_job: int | str) -> int:
-    """How many jobs of ``cores_per_job`` cores this machine runs at once (at least 1).
-
-    Registered as the OmegaConf resolver ``${jobs_per_machine:N}``: the A3C config sets
-    its joblib launcher's ``n_jobs`` to ``${jobs_per_machine:${workers}}``, so a sweep of
-    2-worker A3C runs on a 2-core machine runs one job at a time, not two.
-
-    Example:
-        >>> import os
-        >>> jobs_per_machine(1) == (os.cpu_count() or 1)
-        True
-        >>> jobs_per_machine(10_000)
-        1
-    """
-    return max(1, (os.cpu_count() or 1) // int(cores_per_job))
-
-
-if not OmegaConf.has_resolver("jobs_per_machine"):
-    OmegaConf.register_new_resolver("jobs_per_machine", jobs_per_machine)
 
 
 class _WithoutJobErrorLine:
