@@ -5,8 +5,8 @@
 defaults:
   - _self_
   - env: cartpole   # env=breakout|cartpole|garnet
-  - override hydra/launcher: joblib_one_job  # --multirun: joblib, one job at a time (a job
-                                            # starts its own worker processes)
+  - override hydra/launcher: joblib_one_job  # --multirun: joblib, one job at a time (a
+                                            # job spawns its workers); or hydra/launcher=ray
 
 seed: 0
 device: cpu                  # the workers and the learner run on the CPU (shared memory)

@@ -72,6 +72,24 @@ from torchrl_mirror.training import (
 )
 
 VARIANTS = {"a3c": "a3c", "dual_averaging": "fix"}  # recipe name → DualAveraging mode
+RUN_AS_SCRIPT = __name__ == "__main__"
+
+
+def importable_recipe():
+    """This recipe as a module that spawned worker processes can import, or None when
+    they can find it already. A plain run has this script as ``__main__``, which spawn
+    children re-run; a sweep's job on a joblib or Ray worker process does not (its
+    ``__main__`` is the launcher's), so it imports this file as the module ``train``,
+    with its folder on ``sys.path``, which spawn hands on to the children."""
+    main = sys.modules.get("__main__")
+    if not RUN_AS_SCRIPT or getattr(main, "train", None) is train:
+        return None
+    folder = str(Path(__file__).resolve().parent)
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
+    import train as recipe  # this file, under an importable name
+
+    return recipe
 
 
 def check_config(cfg: DictConfig) -> None:
@@ -236,6 +254,9 @@ def end_stopped_run(stop, checkpoint, frames: int, error: str | None = None) -> 
 
 
 def train(cfg: DictConfig, run: RunFolder) -> dict:
+    recipe = importable_recipe()
+    if recipe is not None:  # a launcher's worker process: run the importable copy
+        return recipe.train(cfg, run)
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
     actor, critic = build_models(cfg)

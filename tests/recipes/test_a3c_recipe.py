@@ -249,3 +249,21 @@ def test_compare_variants_is_one_multirun_of_the_three_experiments(tmp_path):
     assert [r["label"] for r in record["runs"]] == [
         "a3c (β = 0.01)", "a3c (β = 0.1)", "dual averaging (η_k growing)"]
     assert all(0 < r["final"] <= record["rho_star"] + 1e-9 for r in record["runs"])
+
+
+@pytest.mark.slow
+def test_a3c_jobs_run_on_the_ray_launcher(tmp_path):
+    """On a Ray worker the recipe is not ``__main__``: it runs from an importable copy,
+    so its Hogwild workers can be spawned (importable_recipe)."""
+    sweep = tmp_path / "sweep"
+    proc = subprocess.run(
+        [sys.executable, str(SCRIPT), "-cn", "config_garnet", "-m", "hydra/launcher=ray",
+         "+hydra.launcher.ray.remote.num_cpus=1", f"hydra.sweep.dir={sweep}", "seed=0,1",
+         "workers=1", "collector.total_frames=1000", "eval.interval_frames=500",
+         "eval.episodes=2", "logger.backend=none", "checkpoint.interval_frames=0"],
+        capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summaries = [summary_of(sweep / job) for job in ("0", "1")]
+    assert all(s["frames"] >= 1000 and s["workers"] == 1 for s in summaries)
+    assert summaries[0]["eval_curve"] != summaries[1]["eval_curve"]
+

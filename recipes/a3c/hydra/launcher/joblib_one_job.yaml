@@ -1,5 +1,6 @@
-# The joblib launcher, one job at a time: an A3C job starts its `workers` processes from
-# the recipe script, which joblib's worker processes cannot do (recipes/a3c/config.yaml).
+# The joblib launcher, one job at a time: an A3C job starts its `workers` Hogwild
+# processes, which a joblib (loky) worker process cannot spawn. hydra/launcher=ray runs
+# A3C jobs in parallel (+hydra.launcher.ray.remote.num_cpus=<workers>).
 defaults:
   - joblib
 
