@@ -90,7 +90,7 @@ def test_the_command_line_runs_both_directions_as_one_multirun(tmp_path):
 
 
 def test_pendulum_trains_a_gaussian_policy_with_a_finite_penalized_step(tmp_path):
-    """The continuous path: the Gaussian policy's mean and log-std both move and every
+    """The continuous path: the Gaussian policy's log-std leaves its initial 0 and every
     step's KL is finite and positive (MDPO's Pendulum settings are not tuned yet, so
     this checks the mechanics, not a return)."""
     import torch
