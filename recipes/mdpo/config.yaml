@@ -4,7 +4,7 @@
 
 defaults:
   - _self_
-  - env: cartpole   # env=acrobot|cartpole|pendulum
+  - env: cartpole   # env=acrobot|cartpole|pendulum|minatar_breakout
   - override hydra/launcher: joblib  # --multirun: parallel jobs, one per core
 
 seed: 0

@@ -39,6 +39,7 @@ def _random_steps(env, start, n: int, seed: int):
 
 
 @pytest.mark.parametrize("env_id", ["CartPole-v1", "Pendulum-v1", "finite/RiverSwim-6",
+                                    "MinAtar/Breakout-v1",
                                     pytest.param("ALE/Breakout-v5", marks=pytest.mark.slow)])
 def test_a_new_env_loaded_with_the_state_steps_like_the_original(env_id):
     env = make_env(env_id, num_envs=3, seed=0)

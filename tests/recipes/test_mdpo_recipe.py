@@ -106,3 +106,25 @@ def test_pendulum_trains_a_gaussian_policy_with_a_finite_penalized_step(tmp_path
     log_std = [v for k, v in ckpt["actor"].items() if "scale" in k or "log_std" in k]
     assert log_std and all(not torch.equal(v, torch.zeros_like(v)) for v in log_std)
     assert OmegaConf.load(tmp_path / "run" / "config.yaml").env.id == "Pendulum-v1"
+
+
+def test_minatar_breakout_runs_on_the_flat_grid_and_resumes_from_its_checkpoint(tmp_path):
+    """config_minatar: the 400-input policy trains on MinAtar Breakout, and a run resumed
+    from its first checkpoint (the games' state included) continues to the budget."""
+    import torch
+
+    small = ["collector.total_frames=8192", "eval.interval_frames=8192", "eval.episodes=2",
+             "eval.max_steps=500", "logger.backend=none", "checkpoint.interval=1"]
+    code, err = run_in_process("mdpo", tmp_path / "run", "env=minatar_breakout", *small)
+    assert code == 0, err[-2000:]
+    summary = _summary(tmp_path / "run")
+    assert summary["env"] == "MinAtar/Breakout-v1" and summary["frames"] == 8192
+    assert all(0 < row["kl"] < float("inf") for row in summary["behaviour"])
+    first = sorted((tmp_path / "run" / "checkpoints").glob("*.pt"))[0]
+    weight = torch.load(first, weights_only=True)["actor"]
+    assert any(tensor.shape[-1] == 400 for tensor in weight.values())  # the flat grid
+    code, err = run_in_process("mdpo", tmp_path / "resumed", "env=minatar_breakout", *small,
+                               f"checkpoint.resume={first}")
+    assert code == 0, err[-2000:]
+    resumed = _summary(tmp_path / "resumed")
+    assert resumed["resumed_from"]["frames"] == 4096 and resumed["frames"] == 8192

@@ -11,6 +11,9 @@ Ids ``finite/RiverSwim-6`` and ``finite/Garnet-20-4-3-s0`` build a
 :class:`~torchrl_mirror.envs.FiniteMDPEnv` (continuing, one-hot observations), whose
 exact model lets a recipe report the exact average reward of its policy.
 
+MinAtar ids (``MinAtar/Breakout-v1``, the ``minatar`` extra) become flat float
+vectors of their 10×10 boolean grids (:mod:`torchrl_mirror.envs.minatar`).
+
 Atari frames become the report's 64×64 grayscale 4096-vector in [0, 1] (§4.2.3), with the
 grayscale done by the emulator (``grayscale="emulator"``, the default) or by TorchRL's
 ``GrayScale`` on RGB frames (``"transform"``); :mod:`torchrl_mirror.envs.atari` has both.
@@ -44,6 +47,7 @@ from torchrl_mirror.envs.atari import (
 )
 from torchrl_mirror.envs.finite_ids import is_finite, parse_finite_id
 from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
+from torchrl_mirror.envs.minatar import is_minatar, minatar_transforms, register_minatar
 
 __all__ = ["make_env", "is_atari", "check_env_id"]
 
@@ -63,6 +67,8 @@ def check_env_id(env_id: str) -> None:
         import ale_py
 
         gym.register_envs(ale_py)
+    if is_minatar(env_id):
+        register_minatar()
     if env_id not in gym.registry:
         close = [k for k in gym.registry if k.split("/")[-1].lower().startswith(
             env_id.split("/")[-1][:4].lower())][:5]
@@ -77,6 +83,8 @@ def _single(env_id: str, atari_kwargs: dict):
 
             gym.register_envs(ale_py)
             return gym.make(env_id, **atari_kwargs)
+        if is_minatar(env_id):
+            register_minatar()  # in this process too (a Ray or Hogwild worker)
         return gym.make(env_id)
 
     return build
@@ -99,7 +107,8 @@ def make_env(
     cost 4% of the collector's frames/s). Atari ids (``ALE/...``) get the
     report's pixel pipeline (``grayscale``: ``"emulator"`` or ``"transform"``, see
     :mod:`torchrl_mirror.envs.atari`) and v5's sticky actions / frame skip unless
-    overridden.
+    overridden. MinAtar ids (``MinAtar/...``) get their grid flattened to float32
+    (:mod:`torchrl_mirror.envs.minatar`).
     """
     check_env_id(env_id)
     if num_envs < 1:
@@ -116,6 +125,8 @@ def make_env(
     transforms = []
     if is_atari(env_id):
         transforms += atari_transforms(image_size, grayscale)
+    elif is_minatar(env_id):
+        transforms += minatar_transforms()
     else:
         transforms.append(DoubleToFloat())
     transforms.append(RewardSum())

@@ -15,7 +15,9 @@ functions take the simulator too, for the envs the recipes build:
   ALE games, the emulator's
   ``cloneState(include_rng=True)`` (the RAM, the frame counters, the sticky-action RNG)
   plus the last action that sticky actions repeat, which ALE's state leaves out (found
-  by trial, see ``_sticky_action``); the vector env's last observations and flags;
+  by trial, see ``_sticky_action``); for MinAtar games, the game's attributes, its
+  RandomState and the last action its sticky actions repeat; the vector env's last
+  observations and flags;
 - a :class:`~torchrl_mirror.envs.FiniteMDPEnv`: its generator (its state lives in the
   tensordict the collector carries).
 
@@ -76,8 +78,39 @@ def _is_setting(value) -> bool:
 
     from gymnasium.envs.registration import EnvSpec
 
-    return isinstance(value, gym.Space | EnvSpec | Enum | gym.Env) or type(value).__name__ in (
-        "ALEInterface",)
+    return (isinstance(value, gym.Space | EnvSpec | Enum | gym.Env)
+            or type(value).__name__ in ("ALEInterface",)
+            or _is_minatar_game(value))  # saved on its own, by _minatar_state
+
+
+def _is_minatar_game(value) -> bool:
+    """Whether ``value`` is a MinAtar ``Environment`` (the ``game`` of its gymnasium env)."""
+    return type(value).__module__ == "minatar.environment"
+
+
+def _minatar_state(game) -> dict[str, Any]:
+    """A MinAtar game's runtime state: its RandomState (sticky actions and the game's
+    randomness share it once seeded), the last action sticky actions repeat, and the
+    game's attributes (ball, paddle, bricks, ...)."""
+    return {"random": _encode(game.random.get_state(legacy=False), "minatar.random"),
+            "game_random": (None if game.env.random is game.random else
+                            _encode(game.env.random.get_state(legacy=False),
+                                    "minatar.env.random")),
+            "last_action": int(game.last_action),
+            "game": {name: _encode(value, f"minatar.env.{name}")
+                     for name, value in vars(game.env).items() if name != "random"}}
+
+
+def _load_minatar_state(game, state: dict[str, Any]) -> None:
+    game.random = np.random.RandomState()
+    game.random.set_state(_decode(state["random"]))
+    vars(game.env).update(_decode(state["game"]))
+    if state["game_random"] is None:
+        game.env.random = game.random
+    else:
+        game.env.random = np.random.RandomState()
+        game.env.random.set_state(_decode(state["game_random"]))
+    game.last_action = state["last_action"]
 
 
 def _encode(value, where: str):
@@ -190,6 +223,9 @@ def gym_env_state(env: gym.Env) -> list[dict[str, Any]]:
     for layer in _layers(env):
         ale = getattr(layer, "ale", None) if not isinstance(layer, gym.Wrapper) else None
         entry = {"attributes": _attributes(layer)}
+        game = vars(layer).get("game")
+        if _is_minatar_game(game):
+            entry["minatar"] = _minatar_state(game)
         if ale is not None:
             saved = ale.cloneState(include_rng=True)
             entry["sticky_action"] = _sticky_action(ale, saved)
@@ -206,6 +242,8 @@ def load_gym_env_state(env: gym.Env, state: list[dict[str, Any]]) -> None:
                          f"this one has {len(layers)} ({[type(x).__name__ for x in layers]})")
     for layer, entry in zip(layers, state, strict=True):
         vars(layer).update(_decode(entry["attributes"]))
+        if "minatar" in entry:
+            _load_minatar_state(layer.game, entry["minatar"])
         if "ale" in entry:
             import ale_py
 
