@@ -14,6 +14,7 @@ threads: 1                   # torch CPU threads
 env:
   id: CartPole-v1            # any gymnasium id
   num_envs: 32               # copies stepped together in one SyncVectorEnv
+  normalize: none            # none | bounds: the observation's bounded coordinates onto [-1, 1]
 
 collector:
   frames_per_batch: 2048     # frames per MDPO iteration, all copies together (64 each)

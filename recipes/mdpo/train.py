@@ -30,7 +30,7 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
 from torchrl.objectives.value import GAE
 
-from torchrl_mirror.envs import make_env
+from torchrl_mirror.envs import NORMALIZE_MODES, make_env
 from torchrl_mirror.models import ACTIVATIONS, make_critic
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, SurrogateLoss
 from torchrl_mirror.optim import (
@@ -72,6 +72,8 @@ def check_config(cfg: DictConfig) -> None:
     check(0 < cfg.loss.gamma <= 1, "loss.gamma", f"must be in (0, 1], got {cfg.loss.gamma}")
     check(0 <= cfg.loss.gae_lambda <= 1, "loss.gae_lambda",
           f"must be in [0, 1], got {cfg.loss.gae_lambda}")
+    check(cfg.env.normalize in NORMALIZE_MODES, "env.normalize",
+          f"one of {list(NORMALIZE_MODES)}, got {cfg.env.normalize!r}")
     check(cfg.loss.kl_direction in ("forward", "reverse"), "loss.kl_direction",
           f"forward or reverse, got {cfg.loss.kl_direction!r}")
     check(cfg.step_size.schedule in STEP_SIZE_KINDS, "step_size.schedule",

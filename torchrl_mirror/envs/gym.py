@@ -34,6 +34,7 @@ from torchrl.envs import (
     DoubleToFloat,
     EnvBase,
     GymWrapper,
+    ObservationNorm,
     RewardSum,
     TransformedEnv,
 )
@@ -49,7 +50,9 @@ from torchrl_mirror.envs.finite_ids import is_finite, parse_finite_id
 from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
 from torchrl_mirror.envs.minatar import is_minatar, minatar_transforms, register_minatar
 
-__all__ = ["make_env", "is_atari", "check_env_id"]
+__all__ = ["make_env", "is_atari", "check_env_id", "NORMALIZE_MODES", "bounds_normalization"]
+
+NORMALIZE_MODES = ("none", "bounds")
 
 
 def is_atari(env_id: str) -> bool:
@@ -90,6 +93,30 @@ def _single(env_id: str, atari_kwargs: dict):
     return build
 
 
+def bounds_normalization(env: EnvBase) -> ObservationNorm:
+    r"""TorchRL's ``ObservationNorm`` mapping each observation coordinate with finite
+    bounds :math:`[l, h]` in the env's spec onto :math:`[-1, 1]`,
+    :math:`x \mapsto (x - (h + l)/2) / ((h - l)/2)`; unbounded coordinates pass unchanged.
+
+    A fixed map, the same for training and evaluation envs and with nothing to fit or to
+    checkpoint (unlike running statistics). Acrobot-v1's angular velocities, bounded by
+    4π and 9π, come to the scale of its cosines and sines.
+
+    Example:
+        >>> env = make_env("Acrobot-v1", num_envs=1)
+        >>> norm = bounds_normalization(env)
+        >>> norm.scale
+        tensor([ 1.0000,  1.0000,  1.0000,  1.0000, 12.5664, 28.2743])
+    """
+    box = env.observation_spec_unbatched["observation"].space
+    low, high = box.low.double(), box.high.double()
+    finite = torch.isfinite(low) & torch.isfinite(high) & (high > low)
+    loc = torch.where(finite, (high + low) / 2, torch.zeros_like(low))
+    scale = torch.where(finite, (high - low) / 2, torch.ones_like(low))
+    return ObservationNorm(loc=loc.float(), scale=scale.float(), in_keys=["observation"],
+                           standard_normal=True)
+
+
 def make_env(
     env_id: str,
     num_envs: int = 1,
@@ -99,6 +126,7 @@ def make_env(
     repeat_action_probability: float = V5_STICKY_ACTIONS,
     image_size: int = 64,
     grayscale: str = "emulator",
+    normalize: str = "none",
 ) -> EnvBase:
     """A batched TorchRL env over ``num_envs`` copies of ``env_id``.
 
@@ -108,8 +136,12 @@ def make_env(
     report's pixel pipeline (``grayscale``: ``"emulator"`` or ``"transform"``, see
     :mod:`torchrl_mirror.envs.atari`) and v5's sticky actions / frame skip unless
     overridden. MinAtar ids (``MinAtar/...``) get their grid flattened to float32
-    (:mod:`torchrl_mirror.envs.minatar`).
+    (:mod:`torchrl_mirror.envs.minatar`). ``normalize="bounds"`` maps the observation's
+    bounded coordinates onto [-1, 1] (:func:`bounds_normalization`).
     """
+    if normalize not in NORMALIZE_MODES:
+        raise ValueError(f"env.normalize must be one of {list(NORMALIZE_MODES)}, "
+                         f"got {normalize!r}")
     check_env_id(env_id)
     if num_envs < 1:
         raise ValueError(f"env.num_envs must be ≥ 1, got {num_envs}")
@@ -131,6 +163,8 @@ def make_env(
         transforms.append(DoubleToFloat())
     transforms.append(RewardSum())
     env = TransformedEnv(env, Compose(*transforms))
+    if normalize == "bounds":
+        env.insert_transform(len(env.transform) - 1, bounds_normalization(env))
     if seed is not None:
         env.set_seed(seed)
     return env

@@ -74,7 +74,8 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
 
 def env_options(cfg: DictConfig) -> dict:
     """The ``make_env`` keywords a recipe's config sets besides the id, the copies and the
-    seed (``grayscale=`` from ``env.grayscale`` where the recipe has it), so the training
+    seed (``grayscale=`` from ``env.grayscale`` and ``normalize=`` from ``env.normalize``
+    where the recipe has them), so the training
     env, the evaluation env, the vine and every worker build the same observations.
 
     Example:
@@ -83,7 +84,7 @@ def env_options(cfg: DictConfig) -> dict:
         ...                                       "grayscale": "emulator"}}))
         {'grayscale': 'emulator'}
     """
-    return {"grayscale": cfg.env.grayscale} if "grayscale" in cfg.env else {}
+    return {key: cfg.env[key] for key in ("grayscale", "normalize") if key in cfg.env}
 
 
 def logger_options(cfg: DictConfig) -> dict:
