@@ -29,7 +29,12 @@ sys.path.insert(0, str(ROOT))
 from torchrl_mirror.envs import make_env  # noqa: E402
 from torchrl_mirror.models import make_actor, make_critic  # noqa: E402
 from torchrl_mirror.objectives import CriticLoss  # noqa: E402
-from torchrl_mirror.training import compose_config, fit_critic, make_evaluator  # noqa: E402
+from torchrl_mirror.training import (  # noqa: E402
+    compose_config,
+    env_options,
+    fit_critic,
+    make_evaluator,
+)
 
 GROUPS = {"CartPole-v1": "cartpole", "Acrobot-v1": "acrobot", "Pendulum-v1": "pendulum"}
 CLIP_EPSILON = 0.2
@@ -40,7 +45,7 @@ def main() -> None:
     cfg, _ = compose_config(ROOT / "recipes" / "mdpo", "config", [f"env={GROUPS[args.env]}"])
     torch.manual_seed(args.seed)
     torch.set_num_threads(1)
-    env = make_env(args.env, cfg.env.num_envs, seed=args.seed)
+    env = make_env(args.env, cfg.env.num_envs, seed=args.seed, **env_options(cfg))
     obs_dim = env.observation_spec["observation"].shape[-1]
     actor = make_actor(obs_dim, env.action_spec_unbatched, cfg.model.hidden,
                        cfg.model.activation)
@@ -55,7 +60,7 @@ def main() -> None:
                           total_frames=args.frames, auto_register_policy_transforms=False,
                           track_traj_ids=False)
     evaluate = make_evaluator(actor, args.env, args.episodes, cfg.eval.max_steps,
-                              seed=args.seed + EVAL_SEED_OFFSET)
+                              seed=args.seed + EVAL_SEED_OFFSET, **env_options(cfg))
     generator = torch.Generator().manual_seed(args.seed)
 
     curve, eval_seconds, next_eval, frames = [], 0.0, 0, 0

@@ -391,3 +391,45 @@ def test_proximal_minibatches_read_advantages_estimated_once_on_the_whole_batch(
                            epochs=2, minibatch_size=32)
     update.step(batch)
     assert calls == [batch.shape]  # once, on the [envs, time] trajectories, not per minibatch
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v1", "Pendulum-v1"])
+def test_proximal_runs_the_actor_once_per_minibatch_and_steps_as_with_two_forwards(
+        env_id, monkeypatch):
+    """The surrogate and the divergence share one actor forward per minibatch
+    (shared_current_dist); the step is the one two separate forwards give."""
+    import contextlib
+
+    import torchrl_mirror.optim.proximal as proximal_module
+    from torchrl_mirror.envs import make_env
+    from torchrl_mirror.models import make_actor
+
+    env = make_env(env_id, num_envs=4, seed=0)
+    torch.manual_seed(0)
+    actor = make_actor(env.observation_spec["observation"].shape[-1],
+                       env.action_spec_unbatched, [16], "tanh")
+    with torch.no_grad():  # as a collector gathers it
+        batch = env.rollout(32, actor, break_when_any_done=False).reshape(-1)
+    batch["advantage"] = torch.randn(batch.shape[0], 1)
+    start = {k: v.clone() for k, v in actor.state_dict().items()}
+    network = actor.module[0]  # the MLP inside the probabilistic actor
+    forwards = []
+    network.register_forward_hook(lambda *args: forwards.append(1))
+
+    def step():
+        actor.load_state_dict(start)
+        update = MirrorDescent(SurrogateLoss(actor), ConditionalDivergenceLoss(actor, coeff=3.0),
+                               mode="proximal", lr=1e-2, epochs=2, minibatch_size=32, seed=0)
+        forwards.clear()
+        update.step(batch)
+        return {k: v.clone() for k, v in actor.state_dict().items()}, len(forwards)
+
+    shared, shared_forwards = step()
+    monkeypatch.setattr(proximal_module, "shared_current_dist", contextlib.nullcontext)
+    separate, separate_forwards = step()
+    minibatch_steps = 2 * 4  # 2 epochs of 128 rows in minibatches of 32
+    # per minibatch step: one forward shared, or two; plus the step's own evaluations
+    assert separate_forwards - shared_forwards == minibatch_steps
+    for key in shared:
+        torch.testing.assert_close(shared[key], separate[key], rtol=1e-6, atol=1e-7)
+    assert any(not torch.equal(shared[k], start[k]) for k in start)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import math
 from dataclasses import dataclass
 
@@ -34,9 +35,45 @@ __all__ = [
     "KeyedLossModule",
     "PolicyLossModule",
     "ActionKeys",
+    "shared_current_dist",
 ]
 
 REDUCTIONS = ("mean", "sum", "none")
+
+# id(tensordict) -> (tensordict, π_θ on it), while a shared_current_dist() block runs
+_SHARED_DISTS: contextvars.ContextVar[dict | None] = contextvars.ContextVar(
+    "torchrl_mirror_shared_dists", default=None)
+
+
+@contextlib.contextmanager
+def shared_current_dist():
+    """Within this block, policy losses called on the same tensordict share one actor
+    forward: the first ``current_dist(td)`` runs the actor, later calls on that ``td``
+    (the same object) get its distribution, with its autograd graph.
+
+    Use it where several losses of one actor (with the same parameters) are summed into
+    one objective, as :class:`~torchrl_mirror.optim.Proximal` does with the surrogate and
+    the divergence: one forward and one backward through the network instead of two.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl_mirror.models import make_actor
+        >>> from torchrl_mirror.objectives import ConditionalDivergenceLoss, SurrogateLoss
+        >>> from torchrl.data import OneHot
+        >>> actor = make_actor(4, OneHot(2), [8], "tanh")
+        >>> td = actor(TensorDict({"observation": torch.randn(5, 4)}, [5]))
+        >>> surrogate, kl = SurrogateLoss(actor), ConditionalDivergenceLoss(actor)
+        >>> with shared_current_dist():
+        ...     same = surrogate.current_dist(td) is kl.current_dist(td)
+        >>> same, surrogate.current_dist(td) is kl.current_dist(td)
+        (True, False)
+    """
+    token = _SHARED_DISTS.set({})
+    try:
+        yield
+    finally:
+        _SHARED_DISTS.reset(token)
 _DISCRETE_SPECS = (Categorical, OneHot, MultiOneHot, MultiCategorical, Binary)
 
 
@@ -261,9 +298,15 @@ class PolicyLossModule(KeyedLossModule):
                 f"{type(self).__name__}: the batch has no actor input {missing[0]!r}; "
                 f"the actor reads {self.actor_network.in_keys}"
             )
+        shared = _SHARED_DISTS.get()
+        if shared is not None and id(tensordict) in shared:
+            return shared[id(tensordict)][1]
         inputs = tensordict.select(*self.actor_network.in_keys, strict=False).copy()
         with self._actor_context():
-            return self.actor_network.get_dist(inputs)
+            dist = self.actor_network.get_dist(inputs)
+        if shared is not None:  # keep the tensordict alive, so its id stays its own
+            shared[id(tensordict)] = (tensordict, dist)
+        return dist
 
     def behaviour_dist(self, tensordict: TensorDictBase) -> D.Distribution:
         """q(·|s): the policy that collected the batch, rebuilt from the distribution

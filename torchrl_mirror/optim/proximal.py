@@ -33,7 +33,11 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, SurrogateLoss
-from torchrl_mirror.objectives.common import check_positive, check_positive_int
+from torchrl_mirror.objectives.common import (
+    check_positive,
+    check_positive_int,
+    shared_current_dist,
+)
 from torchrl_mirror.optim.update import PolicyUpdate, check_policy_losses, minibatches
 
 __all__ = ["Proximal", "ProximalSettings"]
@@ -97,10 +101,11 @@ class Proximal(PolicyUpdate):
         last = torch.tensor(float("nan"))
         for _ in range(self.config.epochs):
             for minibatch in minibatches(batch, self.config.minibatch_size, self._generator):
-                loss = (
-                    self.surrogate(minibatch)["loss_surrogate"]
-                    + self.divergence(minibatch)["loss_conditional_divergence"]
-                )
+                with shared_current_dist():  # one actor forward for both terms
+                    loss = (
+                        self.surrogate(minibatch)["loss_surrogate"]
+                        + self.divergence(minibatch)["loss_conditional_divergence"]
+                    )
                 if not torch.isfinite(loss):
                     raise FloatingPointError(
                         "MirrorDescent(proximal): the loss became non-finite; lower lr"
