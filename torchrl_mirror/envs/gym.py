@@ -53,6 +53,8 @@ from torchrl_mirror.envs.minatar import is_minatar, minatar_transforms, register
 __all__ = ["make_env", "is_atari", "check_env_id", "NORMALIZE_MODES", "bounds_normalization"]
 
 NORMALIZE_MODES = ("none", "bounds")
+"""``make_env``'s ``normalize=``: ``"none"`` (the observations as the env gives them) or
+``"bounds"`` (:func:`bounds_normalization`)."""
 
 
 def is_atari(env_id: str) -> bool:

@@ -12,6 +12,7 @@ The math lives in :mod:`torchrl_mirror.objectives.functional`; feature maps for 
 value functions in :mod:`torchrl_mirror.objectives.features`.
 """
 
+from torchrl_mirror.objectives.common import shared_current_dist
 from torchrl_mirror.objectives.conditional_divergence import (
     KL_DIRECTIONS,
     ConditionalDivergenceLoss,
@@ -39,4 +40,5 @@ __all__ = [
     "PolynomialFeatures",
     "RandomFourierFeatures",
     "linear_value_network",
+    "shared_current_dist",
 ]
