@@ -1,6 +1,7 @@
 """Tables, learning curves and the docs section from a benchmark suite's runs.
 
     bash .ci/venv python benchmarks/report.py benchmarks/results/suite   # re-render only
+    bash .ci/venv python benchmarks/report.py OUT --merge SUITE_A SUITE_B  # side by side
 
 ``benchmarks/run.py`` calls this after its runs; run it by hand to re-render a folder's
 ``runs.jsonl`` (one JSON object per training run, its evaluation curve included) without
@@ -183,10 +184,36 @@ def _schedule(meta: dict) -> str:
     launcher = meta.get("launcher", "basic")
     order = ("for each env every library runs all its seeds, the library order rotated "
              "from env to env; our seeds are one Hydra multirun per recipe and env")
+    suites = meta.get("side_by_side", 1)
+    beside = (f" The {suites} suites of the command ran side by side, one env set each, "
+              "so every run shared the machine with a run of another suite (each on one "
+              "torch thread); compare frames/s within an env." if suites > 1 else "")
     if launcher == "basic":
-        return f"{order}, on the basic launcher (one run at a time)."
+        return f"{order}, on the basic launcher (one run at a time).{beside}"
     return (f"{order}, on the {launcher} launcher: our runs ran in parallel, so their "
-            "frames/s and wall times are **not comparable** with the peers'.")
+            f"frames/s and wall times are **not comparable** with the peers'.{beside}")
+
+
+def merge_suites(sources: list[Path], folder: Path) -> dict:
+    """One suite folder from several run side by side (``run.py`` once per env set):
+    their runs and evaluations concatenated into ``folder``, and one meta whose command
+    lists every suite's and whose ``side_by_side`` says how many shared the machine."""
+    metas = [json.loads((Path(src) / "meta.json").read_text()) for src in sources]
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in ("runs.jsonl", "evals.jsonl"):
+        parts = [(Path(src) / name).read_text() for src in sources if (Path(src) / name).exists()]
+        (folder / name).write_text("".join(part if part.endswith("\n") or not part
+                                           else part + "\n" for part in parts))
+    meta = dict(metas[0])
+    commits = list(dict.fromkeys(m.get("commit", "unknown") for m in metas))
+    meta["commit"] = " / ".join(commits)
+    meta["command"] = " & ".join(m["command"] for m in metas)
+    meta["envs"] = [env for m in metas for env in m["envs"]]
+    meta["peer_versions"] = {k: v for m in metas for k, v in m.get("peer_versions", {}).items()}
+    meta["skipped"] = [s for m in metas for s in m.get("skipped", [])]
+    meta["side_by_side"] = len(metas)
+    return meta
 
 
 def section(runs: list[dict], meta: dict, folder: Path, docs: Path | None,
@@ -251,11 +278,16 @@ def render(folder: Path, meta: dict, docs: Path | None = None, extras: bool = Tr
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folder", type=Path)
+    parser.add_argument("--merge", type=Path, nargs="+", default=None, metavar="SUITE",
+                        help="suite folders run side by side: merge them into FOLDER first")
     parser.add_argument("--docs", type=Path, default=None)
     parser.add_argument("--no-extras", action="store_true",
                         help="leave out the saved cost and collection-ceiling results")
     args = parser.parse_args()
-    meta = json.loads((args.folder / "meta.json").read_text())
+    if args.merge:
+        meta = merge_suites(args.merge, args.folder)
+    else:
+        meta = json.loads((args.folder / "meta.json").read_text())
     print(render(args.folder, meta, args.docs, extras=not args.no_extras))
 
 

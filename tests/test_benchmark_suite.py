@@ -299,3 +299,26 @@ def test_suite_records_failures_and_divides_ours_by_the_peer(tmp_path, monkeypat
     # ours: first 5,000, stable 5,000, wall 5 s, 2,000 frames/s; peer: 10,000, 10,000, 10 s, 1,000
     assert "| ours good | fake peer | 0.50 | 0.50 | 0.50 | 2.00 |" in md
     assert "| ours fail |" not in md
+
+
+def test_suites_run_side_by_side_merge_into_one_with_both_commands(tmp_path):
+    sources = []
+    for name, env in (("a", "CartPole-v1"), ("b", "Pendulum-v1")):
+        folder = tmp_path / name
+        folder.mkdir()
+        (folder / "runs.jsonl").write_text(json.dumps({"env": env, "seed": 5}) + "\n")
+        (folder / "evals.jsonl").write_text(json.dumps({"env": env}))  # no final newline
+        (folder / "meta.json").write_text(json.dumps({
+            "command": f"run.py --envs {env}", "commit": "abc", "envs": [env],
+            "peer_versions": {f"peer {name}": {}}, "launcher": "basic"}))
+        sources.append(folder)
+    meta = report.merge_suites(sources, tmp_path / "merged")
+    runs = report.load_runs(tmp_path / "merged")
+    assert [run["env"] for run in runs] == ["CartPole-v1", "Pendulum-v1"]
+    evals = (tmp_path / "merged" / "evals.jsonl").read_text().splitlines()
+    assert [json.loads(line)["env"] for line in evals] == ["CartPole-v1", "Pendulum-v1"]
+    assert meta["command"] == "run.py --envs CartPole-v1 & run.py --envs Pendulum-v1"
+    assert meta["commit"] == "abc" and meta["envs"] == ["CartPole-v1", "Pendulum-v1"]
+    assert set(meta["peer_versions"]) == {"peer a", "peer b"}
+    assert "2 suites of the command ran side by side" in report._schedule(meta)
+    assert "side by side" not in report._schedule({"launcher": "basic"})
