@@ -306,12 +306,17 @@ def machine() -> dict:
                       f"{platform.python_version()}"}
 
 
-def git_commit() -> str:
-    """The commit the suite ran on (``-dirty`` when the tree had changes), or "unknown"."""
+def git_commit(results: Path | None = None) -> str:
+    """The commit checked out now (``-dirty`` when tracked files had changes, those under
+    the suite's own ``results`` folder aside), or "unknown"."""
+    exclude = []
+    if results is not None and Path(results).resolve().is_relative_to(ROOT):
+        exclude = [f":(exclude){Path(results).resolve().relative_to(ROOT)}"]
     try:
         head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=ROOT,
                               capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no",
+                                "--", ".", *exclude],
                                cwd=ROOT, capture_output=True, text=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
@@ -379,6 +384,7 @@ def main(argv=None) -> dict:
     for message in skipped:
         print(f"skipped: {message}", flush=True)
     runs_path, evals_path = args.out / "runs.jsonl", args.out / "evals.jsonl"
+    commit = git_commit(args.out)  # what the runs run: the tree as they start
     runs_path.write_text("")
     evals_path.write_text("")
     peer_versions: dict[str, dict] = {}
@@ -397,7 +403,9 @@ def main(argv=None) -> dict:
                             f.write(json.dumps({"library": lib, "env": env,
                                                 "seed": record["seed"], "frames": frame,
                                                 "eval_return": ret}) + "\n")
-    meta = {"date": str(date.today()), "commit": git_commit(),
+    if git_commit(args.out) != commit:  # the tree changed while the suite ran: say so
+        commit += f" (at the end: {git_commit(args.out)})"
+    meta = {"date": str(date.today()), "commit": commit,
             "command": public_command(list(argv)),
             "machine": machine(), "versions": our_versions(), "peer_versions": peer_versions,
             "seeds": args.seeds, "frames": args.frames, "envs": args.envs,

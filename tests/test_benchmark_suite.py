@@ -322,3 +322,13 @@ def test_suites_run_side_by_side_merge_into_one_with_both_commands(tmp_path):
     assert set(meta["peer_versions"]) == {"peer a", "peer b"}
     assert "2 suites of the command ran side by side" in report._schedule(meta)
     assert "side by side" not in report._schedule({"launcher": "basic"})
+
+
+def test_random_play_counts_whole_episodes_across_rollout_chunks():
+    """Chunks of 7 steps cut most CartPole episodes; each finished one is still counted
+    once and whole (a return split at a chunk boundary would fall below 8)."""
+    random_play = _load("benchmark_random_play", "random_play.py")
+    returns = random_play.random_returns("CartPole-v1", 60, seed=0, copies=4, chunk=7)
+    assert len(returns) == 60
+    assert min(returns) >= 8  # CartPole's shortest random episodes last about 8 steps
+    assert 12 < sum(returns) / len(returns) < 35  # random play averages about 22
