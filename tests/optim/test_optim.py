@@ -433,3 +433,36 @@ def test_proximal_runs_the_actor_once_per_minibatch_and_steps_as_with_two_forwar
     for key in shared:
         torch.testing.assert_close(shared[key], separate[key], rtol=1e-6, atol=1e-7)
     assert any(not torch.equal(shared[k], start[k]) for k in start)
+
+
+def test_proximal_steps_on_a_batch_gathered_with_gradients_on_as_on_one_without():
+    """env.rollout(actor) outside torch.no_grad() stores log-probabilities and
+    distribution parameters that carry the actor's graph; the losses read them as data,
+    so every minibatch step runs (no "backward through the graph a second time") and
+    the step is the one the same batch gives gathered under no_grad."""
+    from torchrl_mirror.envs import make_env
+    from torchrl_mirror.models import make_actor
+
+    env = make_env("Pendulum-v1", num_envs=4, seed=0)
+    torch.manual_seed(0)
+    actor = make_actor(3, env.action_spec_unbatched, [16], "tanh")
+    start = {k: v.clone() for k, v in actor.state_dict().items()}
+
+    def step(grad: bool):
+        actor.load_state_dict(start)
+        torch.manual_seed(1)
+        with torch.set_grad_enabled(grad):
+            batch = env.rollout(32, actor, break_when_any_done=False).reshape(-1)
+        assert batch["action_log_prob"].requires_grad == grad
+        batch["advantage"] = torch.linspace(-1, 1, batch.shape[0]).unsqueeze(-1)
+        MirrorDescent(SurrogateLoss(actor), ConditionalDivergenceLoss(actor, coeff=3.0),
+                      mode="proximal", lr=1e-2, epochs=2, minibatch_size=32,
+                      seed=0).step(batch)
+        return {k: v.clone() for k, v in actor.state_dict().items()}
+
+    env.set_seed(0)
+    with_grad = step(True)
+    env.set_seed(0)
+    without = step(False)
+    for key in without:
+        torch.testing.assert_close(with_grad[key], without[key])

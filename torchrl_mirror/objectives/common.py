@@ -320,4 +320,6 @@ class PolicyLossModule(KeyedLossModule):
                 f"{keys} into the batch"
             )
         with torch.no_grad():
-            return self.actor_network.build_dist_from_params(tensordict.select(*keys).copy())
+            # detached: the stored parameters are data, even in a batch gathered with
+            # gradients on (env.rollout(actor) outside torch.no_grad())
+            return self.actor_network.build_dist_from_params(tensordict.select(*keys).detach())

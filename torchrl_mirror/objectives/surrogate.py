@@ -212,10 +212,10 @@ class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
             return self._all_actions(tensordict, per_action)
         tensordict = self._ensure_advantage(tensordict)
         advantage = tensordict.get(keys.advantage)
-        action = self._require(tensordict, keys.action, "the action taken")
+        action = self._require(tensordict, keys.action, "the action taken").detach()
         old_log_prob = self._require(
             tensordict, keys.sample_log_prob, "log-probability stored by the collector"
-        )
+        ).detach()  # data: a batch gathered with gradients on keeps no graph through it
         log_prob = self.per_state(self.current_dist(tensordict).log_prob(action), tensordict)
         old_log_prob = self.per_state(old_log_prob, tensordict)
         if advantage.shape != log_prob.shape:
