@@ -203,8 +203,7 @@ def merge_suites(sources: list[Path], folder: Path) -> dict:
     folder.mkdir(parents=True, exist_ok=True)
     for name in ("runs.jsonl", "evals.jsonl"):
         parts = [(Path(src) / name).read_text() for src in sources if (Path(src) / name).exists()]
-        (folder / name).write_text("".join(part if part.endswith("\n") or not part
-                                           else part + "\n" for part in parts))
+        (folder / name).write_text("".join(part.rstrip("\n") + "\n" for part in parts if part))
     meta = dict(metas[0])
     commits = list(dict.fromkeys(m.get("commit", "unknown") for m in metas))
     meta["commit"] = " / ".join(commits)

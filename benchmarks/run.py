@@ -403,8 +403,9 @@ def main(argv=None) -> dict:
                             f.write(json.dumps({"library": lib, "env": env,
                                                 "seed": record["seed"], "frames": frame,
                                                 "eval_return": ret}) + "\n")
-    if git_commit(args.out) != commit:  # the tree changed while the suite ran: say so
-        commit += f" (at the end: {git_commit(args.out)})"
+    at_end = git_commit(args.out)
+    if at_end != commit:  # the tree changed while the suite ran: say so
+        commit += f" (at the end: {at_end})"
     meta = {"date": str(date.today()), "commit": commit,
             "command": public_command(list(argv)),
             "machine": machine(), "versions": our_versions(), "peer_versions": peer_versions,

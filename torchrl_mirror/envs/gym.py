@@ -88,9 +88,7 @@ def _single(env_id: str, atari_kwargs: dict):
 
             gym.register_envs(ale_py)
             return gym.make(env_id, **atari_kwargs)
-        if is_minatar(env_id):
-            register_minatar()  # in this process too (a Ray or Hogwild worker)
-        return gym.make(env_id)
+        return gym.make(env_id)  # MinAtar ids: registered by check_env_id
 
     return build
 

@@ -89,28 +89,21 @@ def _is_minatar_game(value) -> bool:
 
 
 def _minatar_state(game) -> dict[str, Any]:
-    """A MinAtar game's runtime state: its RandomState (sticky actions and the game's
-    randomness share it once seeded), the last action sticky actions repeat, and the
-    game's attributes (ball, paddle, bricks, ...)."""
-    return {"random": _encode(game.random.get_state(legacy=False), "minatar.random"),
-            "game_random": (None if game.env.random is game.random else
-                            _encode(game.env.random.get_state(legacy=False),
-                                    "minatar.env.random")),
-            "last_action": int(game.last_action),
+    """A MinAtar game's runtime state: the attributes of its wrapper (its RandomState,
+    the last action sticky actions repeat) and of the game itself (ball, paddle, bricks,
+    ...); once seeded, the two share one RandomState, and a load keeps it shared."""
+    return {"wrapper": {name: _encode(value, f"minatar.{name}")
+                        for name, value in vars(game).items() if name != "env"},
             "game": {name: _encode(value, f"minatar.env.{name}")
-                     for name, value in vars(game.env).items() if name != "random"}}
+                     for name, value in vars(game.env).items()},
+            "shared_random": game.env.random is game.random}
 
 
 def _load_minatar_state(game, state: dict[str, Any]) -> None:
-    game.random = np.random.RandomState()
-    game.random.set_state(_decode(state["random"]))
+    vars(game).update(_decode(state["wrapper"]))
     vars(game.env).update(_decode(state["game"]))
-    if state["game_random"] is None:
+    if state["shared_random"]:
         game.env.random = game.random
-    else:
-        game.env.random = np.random.RandomState()
-        game.env.random.set_state(_decode(state["game_random"]))
-    game.last_action = state["last_action"]
 
 
 def _encode(value, where: str):
@@ -127,6 +120,8 @@ def _encode(value, where: str):
         return {"__npscalar__": torch.from_numpy(np.array(value)), "dtype": str(value.dtype)}
     if isinstance(value, np.random.Generator):
         return {"__generator__": _encode(value.bit_generator.state, where)}
+    if isinstance(value, np.random.RandomState):
+        return {"__randomstate__": _encode(value.get_state(legacy=False), where)}
     if isinstance(value, list | tuple):
         items = [_encode(item, f"{where}[{i}]") for i, item in enumerate(value)]
         return items if isinstance(value, list) else {"__tuple__": items}
@@ -152,6 +147,10 @@ def _decode(value):
         generator = np.random.Generator(getattr(np.random, state["bit_generator"])())
         generator.bit_generator.state = state
         return generator
+    if "__randomstate__" in value:
+        random_state = np.random.RandomState()
+        random_state.set_state(_decode(value["__randomstate__"]))
+        return random_state
     if "__tuple__" in value:
         return tuple(_decode(item) for item in value["__tuple__"])
     return {key: _decode(item) for key, item in value.items()}
