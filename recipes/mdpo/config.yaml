@@ -24,6 +24,8 @@ model:
   policy: auto               # auto (from the action space) | categorical | gaussian
   hidden: [64, 64]           # policy MLP
   activation: tanh           # tanh | relu | elu
+  scale: state_independent   # Gaussian σ: state_independent (one learned log σ) |
+                             # state_dependent (the MLP outputs σ(s) beside the mean)
   critic_hidden: [64, 64]
 
 loss:

@@ -31,7 +31,7 @@ from torchrl.collectors import Collector
 from torchrl.objectives.value import GAE
 
 from torchrl_mirror.envs import NORMALIZE_MODES, make_env
-from torchrl_mirror.models import ACTIVATIONS, make_critic
+from torchrl_mirror.models import ACTIVATIONS, SCALES, make_critic
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, SurrogateLoss
 from torchrl_mirror.optim import (
     STEP_SIZE_KINDS,
@@ -69,6 +69,8 @@ def check_config(cfg: DictConfig) -> None:
     check_common(cfg)
     check(cfg.model.activation in ACTIVATIONS, "model.activation",
           f"one of {sorted(ACTIVATIONS)}, got {cfg.model.activation!r}")
+    check(cfg.model.scale in SCALES, "model.scale",
+          f"one of {list(SCALES)}, got {cfg.model.scale!r}")
     check(0 < cfg.loss.gamma <= 1, "loss.gamma", f"must be in (0, 1], got {cfg.loss.gamma}")
     check(0 <= cfg.loss.gae_lambda <= 1, "loss.gae_lambda",
           f"must be in [0, 1], got {cfg.loss.gae_lambda}")

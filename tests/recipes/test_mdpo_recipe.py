@@ -50,6 +50,8 @@ def test_the_defaults_are_on_policy_mdpo():
 
 @pytest.mark.parametrize("override,message", [
     ("optim.lr=0", "optim.lr: must be > 0, got 0"),
+    ("model.scale=wide",
+     "model.scale: one of ['state_independent', 'state_dependent'], got 'wide'"),
     ("optim.epochs=0", "optim.epochs: must be > 0, got 0"),
     ("env.normalize=zscore", "env.normalize: one of ['none', 'bounds'], got 'zscore'"),
     ("loss.kl_direction=sideways", "loss.kl_direction: forward or reverse, got 'sideways'"),

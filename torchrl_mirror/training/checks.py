@@ -108,13 +108,17 @@ def logger_options(cfg: DictConfig) -> dict:
 
 def configured_actor(cfg: DictConfig, obs_dim: int, action_spec):
     """The recipe's policy from ``cfg.model`` (``hidden``, ``activation``, ``policy`` and,
-    if present, ``initial_log_std``); a policy that cannot serve ``action_spec`` is a
-    ``ConfigError`` naming ``model.policy`` and the env."""
-    from torchrl_mirror.models import make_actor
+    if present, ``initial_log_std`` and ``scale``); a policy that cannot serve
+    ``action_spec`` is a ``ConfigError`` naming ``model.policy`` and the env, an unknown
+    ``scale`` one naming ``model.scale``."""
+    from torchrl_mirror.models import SCALES, make_actor
 
+    scale = cfg.model.get("scale", "state_independent")
+    if scale not in SCALES:
+        raise ConfigError(f"model.scale must be one of {list(SCALES)}, got {scale!r}")
     try:
         return make_actor(obs_dim, action_spec, cfg.model.hidden, cfg.model.activation,
                           initial_log_std=cfg.model.get("initial_log_std", 0.0),
-                          policy=cfg.model.policy)
+                          policy=cfg.model.policy, scale=scale)
     except ValueError as err:
         raise ConfigError(f"model.policy: {err} (env.id={cfg.env.id})") from None
