@@ -231,7 +231,8 @@ def section(runs: list[dict], meta: dict, folder: Path, docs: Path | None,
         lines.append(f"- {lib}: {_versions(v)}.")
     lines += [f"- Seeds {meta['seeds']}, budget {meta['frames']:,} frames per run; protocol "
               "of `benchmarks/protocol.py` (evaluation every 5,000 frames, 10 deterministic "
-              "episodes on envs seeded seed + 10000, evaluation time excluded).", ""]
+              "episodes on envs seeded seed + 10000 once, new starts at each evaluation, "
+              "evaluation time excluded).", ""]
     if meta.get("skipped"):
         lines += ["Skipped:", ""] + [f"- {s}" for s in meta["skipped"]] + [""]
     lines += [tables(runs), failures(runs)]

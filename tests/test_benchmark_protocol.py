@@ -1,4 +1,4 @@
-"""The benchmark protocol's arithmetic on synthetic curves."""
+"""The benchmark protocol's arithmetic on synthetic curves, and the peers' evaluation."""
 
 from __future__ import annotations
 
@@ -8,6 +8,10 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks" / "peers"))
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+from common import EVAL_SEED_OFFSET, ProtocolEvaluator  # noqa: E402
 from protocol import (  # noqa: E402
     bootstrap_ci,
     first_and_stable,
@@ -41,3 +45,29 @@ def test_recorded_command_drops_the_output_folder_and_keeps_the_rest():
             == "bash .ci/venv python benchmarks/x.py --quick --envs=a")
     assert recorded_command("x.py", ["--out=/tmp/r"]) == "bash .ci/venv python benchmarks/x.py"
     assert recorded_command("x.py", []) == "bash .ci/venv python benchmarks/x.py"
+
+
+def _episode_return(env, obs, act) -> float:
+    total, done = 0.0, False
+    while not done:
+        obs, reward, terminated, truncated, _ = env.step(act(obs))
+        total, done = total + float(reward), terminated or truncated
+    return total
+
+
+def test_peer_evaluation_seeds_each_env_once_then_plays_new_starts():
+    """Env i is seeded seed + 10000 + i at the first evaluation only, so the second
+    evaluation plays each env's next start, as the recipes' evaluation envs do."""
+    act = lambda obs: np.array([0.5 * obs[2]], dtype=np.float32)  # noqa: E731
+    evaluator = ProtocolEvaluator("Pendulum-v1", seed=3, episodes=4)
+    first, second = evaluator(act), evaluator(act)
+    evaluator.close()
+    first_by_hand, second_by_hand = [], []
+    for i in range(4):
+        env = gym.make("Pendulum-v1")
+        first_by_hand.append(_episode_return(env, env.reset(seed=3 + EVAL_SEED_OFFSET + i)[0],
+                                             act))
+        second_by_hand.append(_episode_return(env, env.reset()[0], act))  # no new seed
+    assert first == pytest.approx(np.mean(first_by_hand), abs=1e-9)
+    assert second == pytest.approx(np.mean(second_by_hand), abs=1e-9)
+    assert abs(first - second) > 1.0  # new starts, not the first ones again

@@ -3,10 +3,13 @@
 Peer scripts run in the peer's own interpreter (``--peer-python``), so this file needs only
 gymnasium and numpy; it never imports torchrl_mirror.
 
-The evaluation follows shared/PEERS.md: ``episodes`` episodes of the deterministic policy on
-separate envs, episode ``i`` seeded ``seed + 10000 + i``, at frame 0 and at the first update
-boundary at or after every ``interval`` frames, and once more at the end. Time spent
-evaluating is kept out of the training wall time.
+The evaluation follows the protocol (docs/benchmarks.md): ``episodes`` episodes of the
+deterministic policy, one on each of ``episodes`` separate envs, at frame 0 and at the first
+update boundary at or after every ``interval`` frames, and once more at the end. Env ``i``
+is seeded ``seed + 10000 + i`` once, at the first evaluation, and later evaluations continue
+from its RNG, so each evaluation sees new starts, as the recipes' evaluation envs do
+(``torchrl_mirror.training.make_evaluator``). Time spent evaluating is kept out of the
+training wall time.
 """
 
 from __future__ import annotations
@@ -34,21 +37,31 @@ def parse_args(description: str) -> argparse.Namespace:
     return parser.parse_args()
 
 
-def evaluate(act: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
-             episodes: int) -> float:
-    """Mean return of ``episodes`` episodes of ``act`` (observation → action)."""
-    returns = []
-    env = gym.make(env_id)
-    for i in range(episodes):
-        obs, _ = env.reset(seed=seed + EVAL_SEED_OFFSET + i)
-        total, done = 0.0, False
-        while not done:
-            obs, reward, terminated, truncated, _ = env.step(act(obs))
-            total += float(reward)
-            done = terminated or truncated
-        returns.append(total)
-    env.close()
-    return float(np.mean(returns))
+class ProtocolEvaluator:
+    """``evaluator(act)``: the mean return of one episode of ``act`` (observation → action)
+    on each of ``episodes`` envs. Env ``i`` is seeded ``seed + 10000 + i`` at the first
+    call; every later call continues from its RNG, so it plays new starts."""
+
+    def __init__(self, env_id: str, seed: int, episodes: int):
+        self.envs = [gym.make(env_id) for _ in range(episodes)]
+        self.seeds: list[int | None] = [seed + EVAL_SEED_OFFSET + i for i in range(episodes)]
+
+    def __call__(self, act: Callable[[np.ndarray], np.ndarray]) -> float:
+        returns = []
+        for i, env in enumerate(self.envs):
+            obs, _ = env.reset(seed=self.seeds[i])
+            self.seeds[i] = None  # seeded once; later resets continue its RNG
+            total, done = 0.0, False
+            while not done:
+                obs, reward, terminated, truncated, _ = env.step(act(obs))
+                total += float(reward)
+                done = terminated or truncated
+            returns.append(total)
+        return float(np.mean(returns))
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
 
 
 class ProtocolClock:
@@ -59,7 +72,7 @@ class ProtocolClock:
 
     def __init__(self, act: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
                  interval: int, episodes: int):
-        self.act, self.env_id, self.seed = act, env_id, seed
+        self.act, self.evaluator = act, ProtocolEvaluator(env_id, seed, episodes)
         self.interval, self.episodes = interval, episodes
         self.curve: list[tuple[int, float]] = []
         self.next_eval = 0
@@ -68,8 +81,7 @@ class ProtocolClock:
 
     def evaluate_now(self, frames: int) -> None:
         start = time.perf_counter()
-        self.curve.append((int(frames), evaluate(self.act, self.env_id, self.seed,
-                                                  self.episodes)))
+        self.curve.append((int(frames), self.evaluator(self.act)))
         self.eval_seconds += time.perf_counter() - start
         while self.next_eval <= frames:
             self.next_eval += self.interval
@@ -83,6 +95,7 @@ class ProtocolClock:
         wall = time.perf_counter() - self.start - self.eval_seconds
         if not self.curve or self.curve[-1][0] != frames:
             self.evaluate_now(frames)
+        self.evaluator.close()
         return wall
 
 
