@@ -17,6 +17,10 @@ env:
   num_envs: 8                # copies stepped together in one SyncVectorEnv
   grayscale: emulator        # ALE ids: emulator (ALE renders grayscale) | transform
                              # (RGB frames → TorchRL GrayScale); torchrl_mirror/envs/atari.py
+  backend: gymnasium         # ALE ids: gymnasium (a gym.make per copy, stepped in Python) |
+                             # ale_vector (ale-py's C++ AtariVectorEnv, v5 semantics set
+                             # explicitly); torchrl_mirror/envs/ale_vector.py
+  emulator_threads: 0        # ale_vector's C++ threads (0: one per core, at most one per copy)
 
 collector:
   frames_per_batch: 1024     # frames per TRPO iteration, all copies together

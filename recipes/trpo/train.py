@@ -62,6 +62,8 @@ def check_config(cfg: DictConfig) -> None:
     check_common(cfg)
     check(cfg.sampling in ("single_path", "vine"), "sampling",
           f"single_path or vine, got {cfg.sampling!r}")
+    check(cfg.sampling != "vine" or cfg.env.backend == "gymnasium", "sampling",
+          "vine restores single emulators: it needs env.backend=gymnasium")
     if cfg.sampling == "vine":
         for key in ("n_states", "rollout_length", "stride"):
             check(isinstance(cfg.vine[key], int) and cfg.vine[key] >= 1, f"vine.{key}",

@@ -105,6 +105,12 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
         ("sampling=tree", "sampling: single_path or vine, got 'tree'"),
         ("collector.backend=mpi", "collector.backend: local or ray, got 'mpi'"),
         ("loss.gamma=0", "loss.gamma: must be in (0, 1], got 0"),
+        ("env.backend=envpool",
+         "env.backend: one of ['gymnasium', 'ale_vector'], got 'envpool'"),
+        ("env.backend=ale_vector",
+         "env.backend: ale_vector serves ALE ids (ALE/...), got env.id='CartPole-v1'"),
+        ("env.emulator_threads=-1",
+         "env.emulator_threads must be an integer ≥ 0 (0: one per core), got -1"),
     ],
 )
 def test_check_config_names_the_bad_setting(override, message):
@@ -174,6 +180,35 @@ def test_pendulum_gaussian_policy_improves(tmp_path):
     scalars = tmp_path / "run" / "trpo" / "scalars" / "train"
     kls, accepted = _csv(scalars / "kl.csv"), _csv(scalars / "accepted.csv")
     assert all(k <= 0.02 * (1 + 1e-6) for k, a in zip(kls, accepted, strict=True) if a)
+
+
+def test_the_native_atari_backend_trains_and_resumes_with_new_episodes(tmp_path):
+    """config_atari with env.backend=ale_vector: the report's policy trains on
+    AtariVectorEnv's frames, and a resume from a checkpoint continues the networks and
+    says that the emulators start new episodes."""
+    tiny = ["env.backend=ale_vector", "env.emulator_threads=1", "env.num_envs=2",
+            "collector.frames_per_batch=64", "eval.interval_frames=128", "eval.episodes=1",
+            "eval.max_steps=20", "optim.critic_epochs=1", "logger.backend=none",
+            "checkpoint.interval=1"]
+    code, err = run_in_process("trpo", tmp_path / "run", "--config-name", "config_atari",
+                               *tiny, "collector.total_frames=128")
+    assert code == 0, err[-2000:]
+    ckpt = tmp_path / "run" / "checkpoints" / "iteration_000001.pt"
+    assert sum(v.numel() for v in torch.load(ckpt, weights_only=False)["actor"].values()) \
+        == 262_468
+    with pytest.warns(UserWarning, match="not an exact resume"):
+        code, err = run_in_process("trpo", tmp_path / "resumed", "--config-name",
+                                   "config_atari", *tiny, "collector.total_frames=192",
+                                   f"checkpoint.resume={ckpt}")
+    assert code == 0, err[-2000:]
+    summary = json.loads((tmp_path / "resumed" / "summary.json").read_text())
+    assert summary["frames"] == 192 and len(summary["behaviour"]) == 3
+
+
+def test_vine_needs_the_gymnasium_backend():
+    assert check_config_error("trpo", "env=breakout", "env.backend=ale_vector",
+                              "sampling=vine") == (
+        "sampling: vine restores single emulators: it needs env.backend=gymnasium")
 
 
 @pytest.mark.slow

@@ -39,6 +39,7 @@ from torchrl.envs import (
     TransformedEnv,
 )
 
+from torchrl_mirror.envs.ale_vector import ATARI_BACKENDS, make_ale_vector_env
 from torchrl_mirror.envs.atari import (
     V5_FRAME_SKIP,
     V5_STICKY_ACTIONS,
@@ -127,6 +128,8 @@ def make_env(
     image_size: int = 64,
     grayscale: str = "emulator",
     normalize: str = "none",
+    backend: str = "gymnasium",
+    emulator_threads: int = 0,
 ) -> EnvBase:
     """A batched TorchRL env over ``num_envs`` copies of ``env_id``.
 
@@ -135,8 +138,12 @@ def make_env(
     cost 4% of the collector's frames/s). Atari ids (``ALE/...``) get the
     report's pixel pipeline (``grayscale``: ``"emulator"`` or ``"transform"``, see
     :mod:`torchrl_mirror.envs.atari`) and v5's sticky actions / frame skip unless
-    overridden. MinAtar ids (``MinAtar/...``) get their grid flattened to float32
-    (:mod:`torchrl_mirror.envs.minatar`). ``normalize="bounds"`` maps the observation's
+    overridden. ``backend="ale_vector"`` builds ALE ids with ale-py's C++ ``AtariVectorEnv``
+    instead (v5's semantics set explicitly, the grayscale and resize done by the emulator,
+    ``emulator_threads`` C++ threads, 0: one per core; see
+    :mod:`torchrl_mirror.envs.ale_vector`). MinAtar ids (``MinAtar/...``) get their grid
+    flattened to float32 (:mod:`torchrl_mirror.envs.minatar`). ``normalize="bounds"`` maps
+    the observation's
     bounded coordinates onto [-1, 1] (:func:`bounds_normalization`).
     """
     if normalize not in NORMALIZE_MODES:
@@ -146,6 +153,21 @@ def make_env(
     if num_envs < 1:
         raise ValueError(f"env.num_envs must be ≥ 1, got {num_envs}")
     check_grayscale(grayscale)
+    if backend not in ATARI_BACKENDS:
+        raise ValueError(f"env.backend must be one of {list(ATARI_BACKENDS)}, got {backend!r}")
+    if backend == "ale_vector":
+        if not is_atari(env_id):
+            raise ValueError(f"env.backend=ale_vector serves ALE ids (ALE/...), got {env_id!r}")
+        if grayscale != "emulator":
+            raise ValueError("env.backend=ale_vector renders grayscale in the emulator: "
+                             f"env.grayscale must be 'emulator', got {grayscale!r}")
+        env = make_ale_vector_env(env_id, num_envs, seed=seed, device=device,
+                                  frame_skip=frame_skip,
+                                  repeat_action_probability=repeat_action_probability,
+                                  image_size=image_size, threads=emulator_threads)
+        if normalize == "bounds":
+            env.insert_transform(len(env.transform) - 1, bounds_normalization(env))
+        return env
     if is_finite(env_id):  # a known finite MDP: continuing, exact ρ(π) available
         env = FiniteMDPEnv(parse_finite_id(env_id), batch_size=[num_envs], seed=seed,
                            device=device)

@@ -19,7 +19,12 @@ functions take the simulator too, for the envs the recipes build:
   RandomState and the last action its sticky actions repeat; the vector env's last
   observations and flags;
 - a :class:`~torchrl_mirror.envs.FiniteMDPEnv`: its generator (its state lives in the
-  tensordict the collector carries).
+  tensordict the collector carries);
+- a ``GymWrapper`` over ale-py's ``AtariVectorEnv`` (``backend="ale_vector"``): nothing
+  can be saved (its C++ interface has no state to clone), so the state says so
+  (``{"restorable": False, ...}``, :func:`is_restorable`), loading it changes nothing, and
+  a resumed collector starts new episodes (:func:`~torchrl_mirror.training.resume.
+  load_collector_state`).
 
 Another env class raises ``TypeError`` naming it; register a pair of functions for it with
 ``env_state.register(MyEnv)`` and ``load_env_state.register(MyEnv)``
@@ -251,6 +256,16 @@ def load_gym_env_state(env: gym.Env, state: list[dict[str, Any]]) -> None:
             layer.ale.restoreState(ale_py.ALEState(entry["ale"].numpy().tobytes()))
 
 
+def is_restorable(state: dict[str, Any]) -> bool:
+    """Whether an :func:`env_state` holds the simulators (``False`` for an
+    ``AtariVectorEnv``, at any depth of transforms)."""
+    while isinstance(state, dict):
+        if state.get("restorable") is False:
+            return False
+        state = state.get("base_env")
+    return True
+
+
 @singledispatch
 def env_state(env: EnvBase) -> dict[str, Any]:
     """The runtime state of a TorchRL ``env`` (see the module docstring for which envs)."""
@@ -286,6 +301,10 @@ def _(env: GymWrapper) -> dict[str, Any]:
         return {"copies": [gym_env_state(copy_) for copy_ in inner.envs],
                 "vector": {name: _encode(getattr(inner, name), f"SyncVectorEnv.{name}")
                            for name in _VECTOR_RUNTIME if hasattr(inner, name)}}
+    if type(inner).__name__ == "AtariVectorEnv":
+        from torchrl_mirror.envs.ale_vector import NOT_RESTORABLE
+
+        return {"restorable": False, "why": NOT_RESTORABLE}
     if isinstance(inner, gym.vector.VectorEnv):
         raise TypeError(f"env_state: {type(inner).__name__} keeps its copies in other "
                         "processes; build the env with make_env (a SyncVectorEnv)")
@@ -294,6 +313,8 @@ def _(env: GymWrapper) -> dict[str, Any]:
 
 @load_env_state.register
 def _(env: GymWrapper, state: dict[str, Any]) -> None:
+    if state.get("restorable") is False:
+        return  # an AtariVectorEnv: its emulators go on from where they are
     inner = env._env
     copies = inner.envs if isinstance(inner, gym.vector.SyncVectorEnv) else [inner]
     if len(copies) != len(state["copies"]):

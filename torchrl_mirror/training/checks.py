@@ -45,6 +45,21 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
             check_grayscale(cfg.env.grayscale)
         except ValueError as err:
             raise ConfigError(str(err)) from None
+    if "backend" in cfg.env:  # the recipes that take ALE ids
+        from torchrl_mirror.envs.ale_vector import ATARI_BACKENDS, emulator_threads
+        from torchrl_mirror.envs.gym import is_atari
+
+        check(cfg.env.backend in ATARI_BACKENDS, "env.backend",
+              f"one of {list(ATARI_BACKENDS)}, got {cfg.env.backend!r}")
+        if cfg.env.backend == "ale_vector":
+            check(is_atari(cfg.env.id), "env.backend",
+                  f"ale_vector serves ALE ids (ALE/...), got env.id={cfg.env.id!r}")
+            check(cfg.env.get("grayscale", "emulator") == "emulator", "env.backend",
+                  "ale_vector renders grayscale in the emulator: set env.grayscale=emulator")
+        try:
+            emulator_threads(cfg.env.get("emulator_threads", 0), cfg.env.num_envs)
+        except ValueError as err:
+            raise ConfigError(str(err)) from None
     if batch_key is not None:
         fpb = cfg.collector.frames_per_batch
         check(isinstance(fpb, int) and fpb >= cfg.env.num_envs and fpb % cfg.env.num_envs == 0,
@@ -74,8 +89,8 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
 
 def env_options(cfg: DictConfig) -> dict:
     """The ``make_env`` keywords a recipe's config sets besides the id, the copies and the
-    seed (``grayscale=`` from ``env.grayscale`` and ``normalize=`` from ``env.normalize``
-    where the recipe has them), so the training
+    seed (``grayscale=``, ``normalize=``, ``backend=`` and ``emulator_threads=`` from the
+    ``env`` settings of those names, where the recipe has them), so the training
     env, the evaluation env, the vine and every worker build the same observations.
 
     Example:
@@ -84,7 +99,8 @@ def env_options(cfg: DictConfig) -> dict:
         ...                                       "grayscale": "emulator"}}))
         {'grayscale': 'emulator'}
     """
-    return {key: cfg.env[key] for key in ("grayscale", "normalize") if key in cfg.env}
+    return {key: cfg.env[key] for key in ("grayscale", "normalize", "backend",
+                                          "emulator_threads") if key in cfg.env}
 
 
 def logger_options(cfg: DictConfig) -> dict:

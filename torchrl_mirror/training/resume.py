@@ -36,12 +36,13 @@ Example:
 from __future__ import annotations
 
 import random
+import warnings
 from typing import Any
 
 import numpy as np
 import torch
 
-from torchrl_mirror.envs.snapshot import env_state, load_env_state
+from torchrl_mirror.envs.snapshot import env_state, is_restorable, load_env_state
 
 __all__ = ["rng_state", "load_rng_state", "collector_state", "load_collector_state",
            "runtime_state", "load_runtime_state", "saved_runtime"]
@@ -97,7 +98,11 @@ def collector_state(collector) -> dict[str, Any]:
 
 
 def load_collector_state(collector, state: dict[str, Any]) -> None:
-    """Put a collector built like the saved one back at the saved step."""
+    """Put a collector built like the saved one back at the saved step. When the saved
+    env state holds no simulators (an ``AtariVectorEnv``, see
+    :func:`~torchrl_mirror.envs.snapshot.is_restorable`), the collector keeps its own
+    freshly reset step instead: the emulators start new episodes, so the resume is not
+    exact."""
     name = _carrier_name(collector)
     from tensordict import TensorDict
 
@@ -110,6 +115,11 @@ def load_collector_state(collector, state: dict[str, Any]) -> None:
                          f"{tuple(current.batch_size)}, keys {sorted(map(str, missing))} "
                          "missing): same env.id and env.num_envs?")
     load_env_state(collector.env, state["env"])
+    if not is_restorable(state["env"]):
+        warnings.warn("the saved env kept no emulator states (env.backend=ale_vector): the "
+                      "resumed run starts new episodes, so it is not an exact resume",
+                      stacklevel=2)
+        return
     if "traj_pool" in state:
         collector._traj_pool.load_state_dict(state["traj_pool"])
     # each entry on the device the collector keeps it on now (checkpoints load on the CPU)

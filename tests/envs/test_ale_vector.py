@@ -1,0 +1,144 @@
+"""env.backend=ale_vector (ale-py's C++ AtariVectorEnv) against the gymnasium backend:
+the same specs and policy, the same emulator frames, close resized frames, correct
+episode boundaries, and a state that says it cannot be restored."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from torchrl.envs.utils import step_mdp
+
+from torchrl_mirror.envs import env_state, load_env_state, make_env
+from torchrl_mirror.envs.ale_vector import (
+    NOT_RESTORABLE,
+    ale_game,
+    emulator_threads,
+    v5_vector_settings,
+)
+from torchrl_mirror.envs.snapshot import is_restorable
+from torchrl_mirror.models import make_actor
+
+ale_py = pytest.importorskip("ale_py")
+from ale_py.vector_env import AtariVectorEnv  # noqa: E402
+
+BREAKOUT = "ALE/Breakout-v5"
+
+
+def _pair(num_envs: int, sticky: float = 0.0, seed: int = 0):
+    """(ale_vector env, gymnasium env), both with sticky actions ``sticky``."""
+    kw = {"seed": seed, "repeat_action_probability": sticky}
+    return (make_env(BREAKOUT, num_envs, backend="ale_vector", emulator_threads=1, **kw),
+            make_env(BREAKOUT, num_envs, **kw))
+
+
+def test_the_specs_and_the_reports_policy_are_the_gymnasium_backends():
+    native, gymnasium = _pair(2, sticky=0.25)
+    assert native.observation_spec == gymnasium.observation_spec
+    assert native.action_spec == gymnasium.action_spec  # one-hot over Breakout's 4 actions
+    assert native.full_done_spec == gymnasium.full_done_spec
+    assert native.full_reward_spec == gymnasium.full_reward_spec
+    actor = make_actor(4096, native.action_spec_unbatched, hidden=(64,))
+    assert sum(p.numel() for p in actor.parameters()) == 262_468
+    assert native.rollout(3, actor)["next", "observation"].shape == (2, 3, 4096)
+
+
+def test_v5_settings_give_the_gymnasium_emulator_frame_for_frame():
+    """With sticky actions off, the unresized grayscale frames and the rewards of
+    AtariVectorEnv under v5_vector_settings equal gym.make('ALE/Breakout-v5')'s: no no-op
+    starts, no FIRE reset, no max-pooling, one frame, frame skip 4."""
+    settings = {**v5_vector_settings(4, 0.0, 64), "img_height": 210, "img_width": 160}
+    native = AtariVectorEnv("breakout", 1, num_threads=1, **settings)
+    gym.register_envs(ale_py)
+    single = gym.make(BREAKOUT, repeat_action_probability=0.0, obs_type="grayscale")
+    frame, _ = native.reset(seed=3)
+    expected, _ = single.reset(seed=3)
+    actions = np.random.default_rng(0).integers(4, size=150)
+    for action in actions:
+        np.testing.assert_array_equal(frame[0, 0], expected)
+        frame, reward, terminated, *_ = native.step(np.array([action]))
+        expected, expected_reward, expected_terminated, *_ = single.step(int(action))
+        assert reward[0] == expected_reward and terminated[0] == expected_terminated
+        if expected_terminated:
+            break
+    # the same settings with no-op starts or a FIRE reset would not match from the reset
+    assert v5_vector_settings(4, 0.25, 64)["noop_max"] == 0
+
+
+def test_resized_frames_agree_with_the_torchrl_pipeline_within_the_kernel_difference():
+    """OpenCV's area resize (ale-py) against TorchRL's antialiased bilinear Resize (the
+    gymnasium backend), on the same emulator frames: measured 0.007 mean and 0.12 max."""
+    native, gymnasium = _pair(2)
+    td_n, td_g = native.reset(), gymnasium.reset()
+    generator = torch.Generator().manual_seed(0)
+    means, maxima = [], []
+    for _ in range(120):
+        action = torch.nn.functional.one_hot(torch.randint(4, (2,), generator=generator), 4)
+        td_n["action"], td_g["action"] = action, action.clone()
+        out_n, td_n = native.step_and_maybe_reset(td_n)
+        out_g, td_g = gymnasium.step_and_maybe_reset(td_g)
+        diff = (out_n["next", "observation"] - out_g["next", "observation"]).abs()
+        means.append(diff.mean().item())
+        maxima.append(diff.max().item())
+        torch.testing.assert_close(out_n["next", "reward"], out_g["next", "reward"])
+        torch.testing.assert_close(out_n["next", "done"], out_g["next", "done"])
+    assert np.mean(means) < 0.015 and max(maxima) < 0.2
+    assert max(maxima) > 0.01  # the kernels do differ: this compares two resizes
+
+
+def test_an_episode_ends_with_its_last_frame_and_the_next_step_starts_a_new_one():
+    """SameStep autoreset under GymWrapper: at done, ('next', 'observation') is the last
+    frame of the episode (as on the gymnasium backend, which never autoresets), the next
+    step acts from the game's reset frame, and episode_reward sums the episode."""
+    native, gymnasium = _pair(2)
+    td_n, td_g = native.reset(), gymnasium.reset()
+    start = td_n["observation"][0].clone()
+    generator = torch.Generator().manual_seed(1)
+    total = torch.zeros(2)
+    ended = 0
+    for _ in range(2000):
+        action = torch.nn.functional.one_hot(torch.randint(4, (2,), generator=generator), 4)
+        td_n["action"], td_g["action"] = action, action.clone()
+        out_n, td_n = native.step_and_maybe_reset(td_n)
+        out_g, td_g = gymnasium.step_and_maybe_reset(td_g)
+        total += out_n["next", "reward"].squeeze(-1)
+        done = out_n["next", "done"].squeeze(-1)
+        assert torch.equal(done, out_g["next", "done"].squeeze(-1))
+        for i in done.nonzero().flatten().tolist():
+            last = out_n["next", "observation"][i]
+            assert (last - out_g["next", "observation"][i]).abs().mean() < 0.015
+            assert not torch.equal(last, start)  # not the reset frame: no fake transition
+            torch.testing.assert_close(td_n["observation"][i], start)  # then a new episode
+            assert out_n["next", "episode_reward"][i].item() == pytest.approx(total[i].item())
+            total[i] = 0
+            ended += 1
+        if ended >= 2:
+            break
+    assert ended >= 2
+
+
+def test_the_state_says_the_emulators_cannot_be_restored():
+    native = make_env(BREAKOUT, 2, seed=0, backend="ale_vector", emulator_threads=1)
+    td = native.rollout(5, break_when_any_done=False)
+    state = env_state(native)
+    assert not is_restorable(state) and NOT_RESTORABLE in str(state)
+    load_env_state(native, state)  # a no-op: the emulators go on
+    after = native.rand_step(step_mdp(td[:, -1]))
+    assert after["next", "observation"].shape == (2, 4096)
+    assert is_restorable(env_state(make_env("CartPole-v1", 2, seed=0)))
+
+
+def test_bad_settings_are_named():
+    with pytest.raises(ValueError, match=r"env.backend must be one of \['gymnasium', "
+                                         r"'ale_vector'\], got 'envpool'"):
+        make_env(BREAKOUT, 2, backend="envpool")
+    with pytest.raises(ValueError, match="env.backend=ale_vector serves ALE ids"):
+        make_env("CartPole-v1", 2, backend="ale_vector")
+    with pytest.raises(ValueError, match="env.grayscale must be 'emulator', got 'transform'"):
+        make_env(BREAKOUT, 2, backend="ale_vector", grayscale="transform")
+    with pytest.raises(ValueError, match=r"env.emulator_threads must be an integer ≥ 0 "
+                                         r"\(0: one per core\), got -1"):
+        emulator_threads(-1, 4)
+    assert emulator_threads(3, 8) == 3 and 1 <= emulator_threads(0, 2) <= 2
+    assert ale_game("ALE/SpaceInvaders-v5") == "space_invaders"
