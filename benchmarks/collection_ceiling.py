@@ -12,6 +12,9 @@ torch thread:
   (Breakout: v5's frame skip 4 and sticky actions, and the same ALE frames the pipeline
   asks for: 210×160 grayscale by default, RGB with ``env.grayscale=transform``; when
   they differ, gymnasium's default RGB frames are measured too, as a second baseline);
+  with ``env.backend=ale_vector``, ale-py's ``AtariVectorEnv`` with the settings and the
+  emulator threads the backend gives it (v5's semantics, 64×64 grayscale in C++), the
+  real limit of that backend;
 - pipeline: ``torchrl_mirror.envs.make_env`` (SyncVectorEnv with DISABLED autoreset in
   TorchRL's GymWrapper; Breakout with the report's 64×64 grayscale frames, grayscale by the
   emulator as the recipe does, and by TorchRL's GrayScale on RGB frames with
@@ -66,6 +69,7 @@ CASES = [  # (env id, recipe config, overrides, target ratio)
     ("CartPole-v1", "config_fast", (), 0.30),
     ("ALE/Breakout-v5", "config_atari", ("env.grayscale=transform",), 0.70),
     ("ALE/Breakout-v5", "config_atari", (), 0.70),
+    ("ALE/Breakout-v5", "config_atari", ("env.backend=ale_vector",), 0.70),
 ]
 ENV_IDS = sorted({case[0] for case in CASES})
 
@@ -101,6 +105,27 @@ class RawStream:
 
     def close(self) -> None:
         self.vec.close()
+
+
+class RawVectorStream(RawStream):
+    """ale-py's ``AtariVectorEnv`` of ``num_envs`` copies with the settings and the thread
+    count ``make_env(backend="ale_vector")`` gives it, stepped in chunks with random
+    actions: the ceiling of the ``ale_vector`` backend."""
+
+    def __init__(self, env_id: str, num_envs: int, seed: int, threads: int):
+        from ale_py.vector_env import AtariVectorEnv
+
+        from torchrl_mirror.envs.ale_vector import ale_game, emulator_threads, v5_vector_settings
+
+        self.num_envs = num_envs
+        self.vec = AtariVectorEnv(ale_game(env_id), num_envs,
+                                  num_threads=emulator_threads(threads, num_envs),
+                                  **v5_vector_settings(V5_FRAME_SKIP, V5_STICKY_ACTIONS, 64))
+        self.vec.reset(seed=seed)
+        self.vec.action_space.seed(seed)
+        self.actions = [self.vec.action_space.sample() for _ in range(64)]
+        self.i = 0
+        self.chunk(8 * num_envs)  # warm-up
 
 
 class PipelineStream:
@@ -148,8 +173,11 @@ def measure(env_id: str, name: str, overrides: tuple, target: float, raw_steps: 
     differs = same.get("obs_type", "rgb") != "rgb"
     chunk = raw_steps or cfg.collector.frames_per_batch  # a raw chunk: one batch's frames
     rates = {k: [] for k in ("raw", "raw_default_obs", "pipeline", "pipeline_random_policy")}
+    native = cfg.env.get("backend", "gymnasium") == "ale_vector"
+    differs = differs and not native
     for r in range(repeats):
-        raw = RawStream(env_id, cfg.env.num_envs, r, same)
+        raw = (RawVectorStream(env_id, cfg.env.num_envs, r, cfg.env.emulator_threads)
+               if native else RawStream(env_id, cfg.env.num_envs, r, same))
         raw_default = RawStream(env_id, cfg.env.num_envs, r, {}) if differs else None
         pipe = PipelineStream(cfg, True, r, batches)
         rand = PipelineStream(cfg, False, r, batches)

@@ -52,6 +52,7 @@ optim:
   max_kl: 0.01               # δ, the trust region's bound on the mean KL
   cg_iterations: 10          # conjugate-gradient iterations (Fisher-vector products)
   cg_damping: 0.1            # F + λI
+  fisher_stride: 1           # the Fisher-vector products on every k-th row (1: all)
   backtrack_ratio: 0.8
   max_backtracks: 10
   critic_lr: 0.001           # Adam on the value network

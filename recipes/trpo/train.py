@@ -86,8 +86,8 @@ def check_config(cfg: DictConfig) -> None:
           f"must be in [0, 1], got {cfg.loss.gae_lambda}")
     check(cfg.loss.kl_direction in ("forward", "reverse"), "loss.kl_direction",
           f"forward or reverse, got {cfg.loss.kl_direction!r}")
-    for key in ("max_kl", "cg_iterations", "max_backtracks", "critic_lr", "critic_epochs",
-                "critic_minibatch"):
+    for key in ("max_kl", "cg_iterations", "max_backtracks", "fisher_stride", "critic_lr",
+                "critic_epochs", "critic_minibatch"):
         check(cfg.optim[key] > 0, f"optim.{key}", f"must be > 0, got {cfg.optim[key]}")
     check(cfg.optim.cg_damping >= 0, "optim.cg_damping", f"must be ≥ 0, got {cfg.optim.cg_damping}")
     check(0 < cfg.optim.backtrack_ratio < 1, "optim.backtrack_ratio",
@@ -118,6 +118,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     trpo = MirrorDescent(
         surrogate, divergence, mode="trust_region", max_kl=cfg.optim.max_kl,
         cg_iterations=cfg.optim.cg_iterations, cg_damping=cfg.optim.cg_damping,
+        fisher_stride=cfg.optim.get("fisher_stride", 1),
         backtrack_ratio=cfg.optim.backtrack_ratio, max_backtracks=cfg.optim.max_backtracks,
     )
     critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.optim.critic_lr, fused=True)

@@ -32,6 +32,7 @@ from torchrl_mirror.objectives import (
 from torchrl_mirror.optim import (
     DualAveraging,
     MirrorDescent,
+    TrustRegionSettings,
     conjugate_gradient,
     kl_hessian_vector_product,
 )
@@ -121,6 +122,33 @@ def test_accepted_trust_region_steps_respect_the_bound_and_improve(direction):
             assert info["surrogate_after"] > info["surrogate_before"]
     assert accepted >= 6
     assert md.iteration == 8
+
+
+def _trust_region_step(batch, fisher_stride: int) -> torch.Tensor:
+    actor = small_actor(dtype=torch.float64)
+    md = MirrorDescent(SurrogateLoss(actor, normalize_advantage=False),
+                       ConditionalDivergenceLoss(actor), mode="trust_region", max_kl=0.01,
+                       fisher_stride=fisher_stride)
+    before = parameters_to_vector(actor.parameters()).detach().clone()
+    md.step(batch)
+    return parameters_to_vector(actor.parameters()).detach() - before
+
+
+def test_a_fisher_on_every_kth_row_is_the_fisher_of_those_rows():
+    """fisher_stride=2 on a batch whose rows come in identical pairs sees each pair once,
+    so its Fisher (a mean) and hence its step equal the full batch's; on a batch of
+    distinct rows the step differs, because the Fisher then is of half the states."""
+    half = random_batch(small_actor(dtype=torch.float64), n=128, dtype=torch.float64)
+    pairs = torch.stack([half, half], 1).reshape(-1)  # rows 2i and 2i+1 are the same
+    full = _trust_region_step(pairs, 1)
+    assert full.abs().max() > 1e-4  # a real step
+    torch.testing.assert_close(_trust_region_step(pairs, 2), full, rtol=1e-8, atol=1e-10)
+    distinct = random_batch(small_actor(dtype=torch.float64), n=256, seed=3,
+                            dtype=torch.float64)
+    assert (_trust_region_step(distinct, 2) - _trust_region_step(distinct, 1)).abs().max() \
+        > 1e-6
+    with pytest.raises(ValueError, match="fisher_stride"):
+        TrustRegionSettings(fisher_stride=0)
 
 
 def test_nan_surrogate_leaves_parameters_bit_for_bit_unchanged():

@@ -65,6 +65,11 @@ class TrustRegionSettings:
         backtrack_ratio: the line search shrinks the step by this factor, in (0, 1).
         max_backtracks: line-search trials.
         accept_ratio: also require actual ≥ accept_ratio · expected improvement (≥ 0).
+        fisher_stride: the Fisher-vector products average the KL's Hessian over every
+            ``fisher_stride``-th row of the batch (1: all rows). Schulman et al. (2015,
+            §8) estimate the Fisher on 10% of the data (``fisher_stride=10``): each
+            product then costs a tenth, while the gradient, the step's scale and the
+            line search still use the whole batch.
     """
 
     max_kl: float = 0.01
@@ -74,8 +79,10 @@ class TrustRegionSettings:
     backtrack_ratio: float = 0.8
     max_backtracks: int = 10
     accept_ratio: float = 0.0
+    fisher_stride: int = 1
 
     def __post_init__(self) -> None:
+        self.fisher_stride = check_positive_int("fisher_stride", self.fisher_stride)
         self.max_kl = check_positive("max_kl", self.max_kl)
         self.cg_iterations = check_positive_int("cg_iterations", self.cg_iterations)
         self.max_backtracks = check_positive_int("max_backtracks", self.max_backtracks)
@@ -128,7 +135,9 @@ class TrustRegion(PolicyUpdate):
         surr_value = surrogate.per_example(batch)[0].mean()
         surr_old = surr_value.item()
         g = flat_grad(surr_value, params)
-        Fv = kl_hessian_vector_product(divergence.divergence(batch).mean(), params,
+        rows = batch if config.fisher_stride == 1 else (
+            batch.reshape(-1)[::config.fisher_stride])
+        Fv = kl_hessian_vector_product(divergence.divergence(rows).mean(), params,
                                        config.cg_damping)
         # 2. s = F⁻¹ g, β = √(2δ / sᵀFs)
         s, cg = conjugate_gradient(Fv, g, config.cg_iterations, config.cg_residual_tol)

@@ -1,0 +1,100 @@
+"""Breakout TRPO training speed on the two Atari backends, in one invocation.
+
+    bash .ci/venv python benchmarks/atari_backends.py                 # 3 rounds × 3 batches
+    bash .ci/venv python benchmarks/atari_backends.py --rounds 1 --batches 2   # a smoke run
+
+Runs ``recipes/trpo/train.py --config-name config_atari`` (the report's setup: 8 copies,
+4,096-frame batches, the 64-unit policy) with ``env.backend=gymnasium`` and with
+``env.backend=ale_vector``, alternating, ``--rounds`` times each, every run
+``--batches`` TRPO iterations long, one torch thread (``threads=1``; ``ale_vector``'s
+emulator threads follow ``env.emulator_threads``, default 0: one per core). Each pair of
+runs is seconds apart, so the ratio ale_vector ÷ gymnasium of one round cancels most of
+a shared machine's drift; the reported ratio is the median over rounds. frames/s is the
+recipe's own (summary.json: training time, evaluation excluded); evaluation is limited to
+the first and last (2 episodes, 200 steps) so the runs time the training loop.
+
+Writes atari_backends.json (with the commit and command) into --out (default
+benchmarks/results). Reported, never asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+from datetime import date
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).parent))
+from protocol import recorded_command  # noqa: E402
+
+BACKENDS = ("gymnasium", "ale_vector")
+
+
+def commit() -> str:
+    """HEAD's hash, with ``-dirty`` when tracked files differ from it."""
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
+                          text=True).stdout.strip()
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                           capture_output=True, text=True).stdout.strip()
+    return head + ("-dirty" if dirty else "")
+
+
+def train_fps(backend: str, batches: int, seed: int, extra: list[str]) -> dict:
+    """One recipe run: its summary's frames/s and wall time."""
+    frames = 4096 * batches
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dir = Path(tmp) / "run"
+        cmd = [sys.executable, str(ROOT / "recipes" / "trpo" / "train.py"),
+               "--config-name", "config_atari", f"hydra.run.dir={run_dir}",
+               f"env.backend={backend}", f"seed={seed}", "threads=1",
+               f"collector.total_frames={frames}", f"eval.interval_frames={frames}",
+               "eval.episodes=2", "eval.max_steps=200", "logger.backend=none",
+               "checkpoint.interval=0", *extra]
+        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"{backend} run failed:\n{proc.stderr[-2000:]}")
+        summary = json.loads((run_dir / "summary.json").read_text())
+    return {"backend": backend, "seed": seed, "frames": summary["frames"],
+            "fps": summary["fps"], "wall_s": summary["wall_s"]}
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--batches", type=int, default=3, help="TRPO iterations per run")
+    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
+    parser.add_argument("overrides", nargs="*", help="extra recipe overrides for both")
+    args = parser.parse_args(argv)
+    stamp = commit()
+    runs = []
+    for r in range(args.rounds):
+        for backend in BACKENDS:
+            runs.append(train_fps(backend, args.batches, r, args.overrides))
+            print(f"round {r}: {backend} {runs[-1]['fps']:,.0f} frames/s", flush=True)
+    fps = {b: [x["fps"] for x in runs if x["backend"] == b] for b in BACKENDS}
+    paired = [a / g for a, g in zip(fps["ale_vector"], fps["gymnasium"], strict=True)]
+    result = {"commit": stamp, "date": str(date.today()),
+              "machine": f"{os.cpu_count()} cores, {platform.machine()}",
+              "command": recorded_command("atari_backends.py",
+                                          sys.argv[1:] if argv is None else argv),
+              "config": "recipes/trpo/config_atari.yaml", "batches_per_run": args.batches,
+              "median_fps": {b: statistics.median(v) for b, v in fps.items()},
+              "paired_ratios": paired, "median_ratio": statistics.median(paired),
+              "runs": runs}
+    if commit() != stamp:
+        result["note"] = f"HEAD moved during the runs (now {commit()})"
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "atari_backends.json").write_text(json.dumps(result, indent=1) + "\n")
+    print(f"ale_vector ÷ gymnasium: {result['median_ratio']:.2f} (median of {paired})")
+    return result
+
+
+if __name__ == "__main__":
+    main()
