@@ -7,7 +7,7 @@ Runs ``recipes/trpo/train.py --config-name config_atari`` (the report's setup: 8
 4,096-frame batches, the 64-unit policy) with ``env.backend=gymnasium`` and with
 ``env.backend=ale_vector``, alternating, ``--rounds`` times each, every run
 ``--batches`` TRPO iterations long, one torch thread (``threads=1``; ``ale_vector``'s
-emulator threads follow ``env.emulator_threads``, default 0: one per core). Each pair of
+emulator threads follow ``env.emulator_threads``, default 0: one per core but one). Each pair of
 runs is seconds apart, so the ratio ale_vector ÷ gymnasium of one round cancels most of
 a shared machine's drift; the reported ratio is the median over rounds. frames/s is the
 recipe's own (summary.json: training time, evaluation excluded); evaluation is limited to

@@ -20,7 +20,7 @@ env:
   backend: gymnasium         # ALE ids: gymnasium (a gym.make per copy, stepped in Python) |
                              # ale_vector (ale-py's C++ AtariVectorEnv, v5 semantics set
                              # explicitly); torchrl_mirror/envs/ale_vector.py
-  emulator_threads: 0        # ale_vector's C++ threads (0: one per core, at most one per copy)
+  emulator_threads: 0        # ale_vector's C++ threads (0: one per core but one, ≥ 1)
 
 collector:
   frames_per_batch: 1024     # frames per TRPO iteration, all copies together

@@ -138,7 +138,7 @@ def test_bad_settings_are_named():
     with pytest.raises(ValueError, match="env.grayscale must be 'emulator', got 'transform'"):
         make_env(BREAKOUT, 2, backend="ale_vector", grayscale="transform")
     with pytest.raises(ValueError, match=r"env.emulator_threads must be an integer ≥ 0 "
-                                         r"\(0: one per core\), got -1"):
+                                         r"\(0: one per core but one\), got -1"):
         emulator_threads(-1, 4)
     assert emulator_threads(3, 8) == 3 and 1 <= emulator_threads(0, 2) <= 2
     assert ale_game("ALE/SpaceInvaders-v5") == "space_invaders"

@@ -110,7 +110,7 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
         ("env.backend=ale_vector",
          "env.backend: ale_vector serves ALE ids (ALE/...), got env.id='CartPole-v1'"),
         ("env.emulator_threads=-1",
-         "env.emulator_threads must be an integer ≥ 0 (0: one per core), got -1"),
+         "env.emulator_threads must be an integer ≥ 0 (0: one per core but one), got -1"),
     ],
 )
 def test_check_config_names_the_bad_setting(override, message):

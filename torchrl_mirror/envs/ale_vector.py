@@ -93,15 +93,17 @@ def ale_game(env_id: str) -> str:
 
 
 def emulator_threads(threads: int, num_envs: int) -> int:
-    """``0``: one emulator thread per core this process may use, at most one per copy;
-    a positive integer as given."""
+    """``0``: one emulator thread per core this process may use but one, which the
+    Python side (TorchRL, the policy, the update) keeps, at least one and at most one per
+    copy; a positive integer as given. (On a 2-core machine, two emulator threads beside
+    the main one trained Breakout slower than one: ``benchmarks/atari_backends.py``.)"""
     if not isinstance(threads, int) or isinstance(threads, bool) or threads < 0:
-        raise ValueError(f"env.emulator_threads must be an integer ≥ 0 (0: one per core), "
+        raise ValueError(f"env.emulator_threads must be an integer ≥ 0 (0: one per core but one), "
                          f"got {threads!r}")
     if threads == 0:
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
             os.cpu_count() or 1)
-        return max(1, min(cores, num_envs))
+        return max(1, min(cores - 1, num_envs))
     return threads
 
 

@@ -140,7 +140,7 @@ def make_env(
     :mod:`torchrl_mirror.envs.atari`) and v5's sticky actions / frame skip unless
     overridden. ``backend="ale_vector"`` builds ALE ids with ale-py's C++ ``AtariVectorEnv``
     instead (v5's semantics set explicitly, the grayscale and resize done by the emulator,
-    ``emulator_threads`` C++ threads, 0: one per core; see
+    ``emulator_threads`` C++ threads, 0: one per core but one; see
     :mod:`torchrl_mirror.envs.ale_vector`). MinAtar ids (``MinAtar/...``) get their grid
     flattened to float32 (:mod:`torchrl_mirror.envs.minatar`). ``normalize="bounds"`` maps
     the observation's
