@@ -181,10 +181,15 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         info = mdpo.step(batch)
         fit_critic(critic_loss, critic_optim, flat, cfg.optim.critic_epochs,
                    cfg.optim.critic_minibatch)
+        # what the policy does: its mean entropy and the share of each action in the batch
         with torch.no_grad():
             entropy = surrogate.current_dist(flat).entropy().mean().item()
+        action = flat["action"]
+        shares = (action.float().mean(0).tolist() if action.ndim > 1 and action.shape[-1] > 1
+                  and not action.is_floating_point() else None)
         behaviour.append({"frames": frames + new_frames, "policy_entropy": entropy,
-                          "kl": float(info["kl"]), "penalty": penalty})
+                          "action_shares": shares, "kl": float(info["kl"]),
+                          "penalty": penalty})
         done = batch["next", "done"].squeeze(-1)
         postfix = {"kl": float(info["kl"])}
         if done.any():
