@@ -5,12 +5,28 @@ Runs recipes/trpo/train.py as one Hydra multirun over loss.kl_direction=forward
 seeds, on the recipe's launcher (joblib, one job per core), then plots, for each
 direction, the evaluation return, the policy's mean entropy and the share of each action
 over training (the report saw the forward direction collapse toward moving left on
-Breakout). Writes kl_direction.png and kl_direction.json to --out.
+Breakout), and compares the directions with statistics over the seeds:
+
+- per run: the final policy's mean *sampled* return over ``--final-episodes`` (32)
+  episodes (``recipes/evaluate.py`` on its last checkpoint, episodes seeded 20000 + i),
+  its final mean entropy, and the share of each action over the last 10% of its frames;
+- between the directions, for each of those: the difference of the means, reverse −
+  forward, with a bootstrap 95% interval (scipy.stats.bootstrap, percentile, seeds
+  resampled within each direction) and a two-sided permutation-test p-value
+  (scipy.stats.permutation_test, direction labels permuted between seeds).
+
+Writes kl_direction.png, kl_direction.json and kl_direction.md (the comparison table) to
+--out. ``--recipe mdpo`` runs recipes/mdpo/train.py instead (its ``loss.kl_direction``
+enters the proximal step to first order; TRPO's only through the line search).
 
     python recipes/trpo/kl_direction.py --seeds 0 1 2 --out outputs/kl_direction/cartpole \\
         -- collector.total_frames=50000
     python recipes/trpo/kl_direction.py --config-name config_atari --seeds 0 \\
         --out outputs/kl_direction/breakout
+    python recipes/trpo/kl_direction.py --config-name config_minatar --seeds 0 1 2 3 4 5 6 7 8 9 \
+        --out outputs/kl_direction/minatar_trpo -- checkpoint.interval=0
+    python recipes/trpo/kl_direction.py --recipe mdpo --config-name config_minatar \
+        --seeds 0 1 2 3 4 --out outputs/kl_direction/minatar_mdpo -- checkpoint.interval=0
     python recipes/trpo/kl_direction.py --plot-only RUN_DIR [RUN_DIR ...] --out DIR
 
 Arguments after ``--`` are passed to every training run as overrides.
@@ -30,15 +46,19 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 TRAIN = Path(__file__).with_name("train.py")
+RECIPES = {"trpo": TRAIN, "mdpo": TRAIN.parents[1] / "mdpo" / "train.py"}
+EVALUATE = TRAIN.parents[1] / "evaluate.py"
+LATE_FRACTION = 0.1  # action shares over the last 10% of a run's frames
 DIRECTIONS = ("forward", "reverse")
 COLORS = {"forward": "tab:blue", "reverse": "tab:orange"}
 
 
-def run_all(config: str, seeds: list[int], out: Path, overrides: list[str]) -> list[Path]:
+def run_all(config: str, seeds: list[int], out: Path, overrides: list[str],
+            train: Path = TRAIN) -> list[Path]:
     """One Hydra multirun of train.py over directions × seeds, on the recipe's launcher
     (joblib: one job per core; pass ``hydra/launcher=ray`` after ``--`` for a Ray
     cluster). Job folders are ``out/<direction>_seed<seed>``."""
-    cmd = [sys.executable, str(TRAIN), "--config-name", config, "--multirun",
+    cmd = [sys.executable, str(train), "--config-name", config, "--multirun",
            f"hydra.sweep.dir={out}", "hydra.sweep.subdir=${loss.kl_direction}_seed${seed}",
            f"loss.kl_direction={','.join(DIRECTIONS)}",
            f"seed={','.join(str(seed) for seed in seeds)}", *overrides]
@@ -73,6 +93,103 @@ def load(run_dir: Path) -> dict:
 
         policy = OmegaConf.load(config).get("eval", {}).get("policy", "mode")
     return {"dir": str(run_dir), "direction": direction, "eval_policy": policy, **summary}
+
+
+def final_sampled_return(run_dir: Path, episodes: int) -> float | None:
+    """The mean return of the run's last checkpoint's *sampled* policy over ``episodes``
+    episodes (recipes/evaluate.py, seeded 20000 + i); ``None`` without a checkpoint."""
+    import importlib.util
+
+    checkpoints = sorted((run_dir / "checkpoints").glob("*.pt"))
+    if not checkpoints:
+        return None
+    spec = importlib.util.spec_from_file_location("recipes_evaluate", EVALUATE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.evaluate(str(checkpoints[-1]), episodes, "sample", 20_000, None)["mean"]
+
+
+def late_action_shares(behaviour: list[dict], fraction: float = LATE_FRACTION):
+    """The mean share of each action over the iterations in the last ``fraction`` of the
+    run's frames (``None`` for continuous actions)."""
+    if not behaviour or behaviour[-1].get("action_shares") is None:
+        return None
+    last = behaviour[-1]["frames"]
+    rows = [b["action_shares"] for b in behaviour if b["frames"] > (1 - fraction) * last]
+    return [sum(column) / len(rows) for column in zip(*rows, strict=True)]
+
+
+def compare(forward: list[float], reverse: list[float], resamples: int = 10_000,
+            seed: int = 0) -> dict:
+    """reverse − forward of the means, its bootstrap 95% interval (percentile) and a
+    two-sided permutation-test p-value (exact when the labellings are few).
+
+    Example:
+        >>> c = compare([0.0, 0.1, 0.2, 0.1], [1.0, 1.1, 0.9, 1.2])
+        >>> round(c["difference"], 3), c["p_value"] < 0.05
+        (0.95, True)
+    """
+    import numpy as np
+    from scipy import stats
+
+    def difference(r, f, axis=-1):
+        return np.mean(r, axis=axis) - np.mean(f, axis=axis)
+
+    r, f = np.asarray(reverse, dtype=float), np.asarray(forward, dtype=float)
+    out = {"difference": float(difference(r, f)), "n_reverse": len(r), "n_forward": len(f),
+           "ci95": [float("nan"), float("nan")], "p_value": float("nan")}
+    if len(r) < 2 or len(f) < 2:
+        return out
+    boot = stats.bootstrap((r, f), difference, n_resamples=resamples, method="percentile",
+                           vectorized=True, random_state=seed)
+    perm = stats.permutation_test((r, f), difference, permutation_type="independent",
+                                  n_resamples=resamples, alternative="two-sided",
+                                  vectorized=True, random_state=seed)
+    out["ci95"] = [float(boot.confidence_interval.low), float(boot.confidence_interval.high)]
+    out["p_value"] = float(perm.pvalue)
+    return out
+
+
+def comparison_table(per_run: list[dict], action_names: list[str] | None) -> dict:
+    """Every compared quantity: each direction's values and the reverse − forward test."""
+    quantities = {"final sampled return": "final_sampled_return",
+                  "final policy entropy (nats)": "final_policy_entropy"}
+    shares = next((r["late_action_shares"] for r in per_run if r["late_action_shares"]), None)
+    table = {}
+    for label, key in quantities.items():
+        values = {d: [r[key] for r in per_run if r["direction"] == d and r[key] is not None]
+                  for d in DIRECTIONS}
+        table[label] = {**values, **compare(values["forward"], values["reverse"])}
+    for i in range(len(shares or [])):
+        name = (action_names or [])[i] if action_names and i < len(action_names) else (
+            f"action {i}")
+        values = {d: [r["late_action_shares"][i] for r in per_run if r["direction"] == d]
+                  for d in DIRECTIONS}
+        table[f"share of {name}, last 10% of frames"] = {
+            **values, **compare(values["forward"], values["reverse"])}
+    return table
+
+
+def to_markdown(table: dict) -> str:
+    """The comparison as a markdown table: per direction mean ± standard error (n), and
+    reverse − forward with its interval and p-value."""
+    import numpy as np
+
+    def summary(values: list[float]) -> str:
+        if not values:
+            return "—"
+        v = np.asarray(values, dtype=float)
+        se = v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else float("nan")
+        return f"{v.mean():.3g} ± {se:.2g} ({len(v)})"
+
+    lines = ["| quantity | forward (mean ± s.e., n) | reverse | reverse − forward | "
+             "bootstrap 95% interval | permutation p |", "|---|---|---|---|---|---|"]
+    for label, row in table.items():
+        low, high = row["ci95"]
+        lines.append(f"| {label} | {summary(row['forward'])} | {summary(row['reverse'])} | "
+                     f"{row['difference']:+.3g} | [{low:+.3g}, {high:+.3g}] | "
+                     f"{row['p_value']:.3g} |")
+    return "\n".join(lines) + "\n"
 
 
 def plot(runs: list[dict], path: Path, action_names: list[str] | None) -> None:
@@ -118,18 +235,29 @@ def main() -> None:
     overrides = argv[argv.index("--") + 1:] if "--" in argv else []
     argv = argv[: argv.index("--")] if "--" in argv else argv
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--recipe", choices=sorted(RECIPES), default="trpo")
     parser.add_argument("--config-name", default="config")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--plot-only", type=Path, nargs="+", default=None,
-                        help="plot finished run folders instead of training")
+                        help="plot and compare finished run folders instead of training")
     parser.add_argument("--action-names", nargs="+", default=None,
                         help="e.g. NOOP FIRE RIGHT LEFT for Breakout")
+    parser.add_argument("--final-episodes", type=int, default=32,
+                        help="sampled episodes of each run's final policy (0: skip)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    run_dirs = args.plot_only or run_all(args.config_name, args.seeds, args.out, overrides)
+    run_dirs = args.plot_only or run_all(args.config_name, args.seeds, args.out, overrides,
+                                         RECIPES[args.recipe])
     runs = [load(d) for d in run_dirs]
     plot(runs, args.out / "kl_direction.png", args.action_names)
+    per_run = [{"dir": r["dir"], "direction": r["direction"], "frames": r["frames"],
+                "final_eval_return": r["final_eval_return"],
+                "final_sampled_return": (final_sampled_return(Path(r["dir"]),
+                                                              args.final_episodes)
+                                         if args.final_episodes > 0 else None),
+                "final_policy_entropy": r["behaviour"][-1]["policy_entropy"],
+                "late_action_shares": late_action_shares(r["behaviour"])} for r in runs]
     table = {
         d: {
             "final_eval_return": [r["final_eval_return"] for r in runs if r["direction"] == d],
@@ -139,9 +267,13 @@ def main() -> None:
         }
         for d in DIRECTIONS
     }
+    comparison = comparison_table(per_run, args.action_names)
     (args.out / "kl_direction.json").write_text(json.dumps(
-        {"runs": [r["dir"] for r in runs], "by_direction": table}, indent=1))
-    print(json.dumps(table, indent=1))
+        {"runs": [r["dir"] for r in runs], "by_direction": table, "per_run": per_run,
+         "comparison": comparison,
+         "final_episodes": args.final_episodes, "late_fraction": LATE_FRACTION}, indent=1))
+    (args.out / "kl_direction.md").write_text(to_markdown(comparison))
+    print(to_markdown(comparison))
     print(f"wrote {args.out / 'kl_direction.png'}")
 
 

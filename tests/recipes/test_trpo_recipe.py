@@ -265,6 +265,10 @@ def test_kl_direction_script_compares_both_directions(tmp_path):
         assert len(result["by_direction"][direction]["final_eval_return"]) == 1
         assert 0 < result["by_direction"][direction]["final_policy_entropy"][0] < 0.7
     assert (out / "kl_direction.png").stat().st_size > 10_000
+    compared = result["comparison"]["final sampled return"]  # one seed: no interval
+    assert compared["n_forward"] == compared["n_reverse"] == 1
+    assert all(r["final_sampled_return"] > 9 for r in result["per_run"])  # 32 episodes
+    assert "| final sampled return |" in (out / "kl_direction.md").read_text()
     # a run's latest checkpoint stands in for a missing summary.json
     (out / "forward_seed0" / "summary.json").unlink()
     replot = subprocess.run(

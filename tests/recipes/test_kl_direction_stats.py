@@ -1,0 +1,62 @@
+"""recipes/trpo/kl_direction.py's statistics, against the definitions computed by hand."""
+
+from __future__ import annotations
+
+import importlib.util
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+_spec = importlib.util.spec_from_file_location(
+    "kl_direction", Path(__file__).resolve().parents[2] / "recipes" / "trpo" / "kl_direction.py")
+kl = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(kl)
+
+
+def test_the_permutation_p_value_is_the_exact_share_of_relabellings_as_extreme():
+    forward, reverse = [0.3, 0.1, 0.4, 0.2, 0.25], [0.5, 0.2, 0.6, 0.45, 0.35]
+    pooled = np.array(forward + reverse)
+    observed = np.mean(reverse) - np.mean(forward)
+    extreme = 0
+    labellings = list(itertools.combinations(range(10), 5))
+    for chosen in labellings:  # every way to call five of the ten runs "reverse"
+        mask = np.zeros(10, bool)
+        mask[list(chosen)] = True
+        extreme += abs(pooled[mask].mean() - pooled[~mask].mean()) >= abs(observed) - 1e-12
+    result = kl.compare(forward, reverse)
+    assert result["difference"] == pytest.approx(observed, abs=1e-12)
+    assert result["p_value"] == pytest.approx(extreme / len(labellings), abs=1e-12)
+    low, high = result["ci95"]
+    assert low < observed < high and low > 0  # the reverse runs are all higher here
+
+
+def test_one_run_per_direction_gives_a_difference_and_no_interval():
+    result = kl.compare([1.0], [3.0])
+    assert result["difference"] == 2.0 and np.isnan(result["p_value"])
+
+
+def test_late_action_shares_average_the_last_tenth_of_the_frames():
+    behaviour = [{"frames": f, "action_shares": [f / 1000, 1 - f / 1000]}
+                 for f in range(100, 1001, 100)]
+    # frames > 900 of 1000: only the last row
+    assert kl.late_action_shares(behaviour) == pytest.approx([1.0, 0.0])
+    assert kl.late_action_shares(behaviour, 0.25) == pytest.approx([0.9, 0.1])  # 800-1000
+    assert kl.late_action_shares([{"frames": 5, "action_shares": None}]) is None
+
+
+def test_the_table_compares_every_quantity_and_every_action():
+    runs = [{"direction": d, "final_sampled_return": r, "final_policy_entropy": e,
+             "late_action_shares": [s, 1 - s]}
+            for d, r, e, s in [("forward", 1.0, 0.5, 0.9), ("forward", 2.0, 0.4, 0.8),
+                               ("reverse", 3.0, 0.7, 0.5), ("reverse", 4.0, 0.8, 0.4)]]
+    table = kl.comparison_table(runs, ["LEFT", "RIGHT"])
+    assert list(table) == ["final sampled return", "final policy entropy (nats)",
+                           "share of LEFT, last 10% of frames",
+                           "share of RIGHT, last 10% of frames"]
+    assert table["final sampled return"]["difference"] == pytest.approx(2.0)
+    assert table["share of LEFT, last 10% of frames"]["difference"] == pytest.approx(-0.4)
+    markdown = kl.to_markdown(table)
+    assert len(markdown.strip().splitlines()) == 2 + 4
+    assert "| final sampled return | 1.5 ± 0.5 (2) | 3.5 ± 0.5 (2) | +2 |" in markdown
