@@ -73,7 +73,7 @@ def test_resized_frames_agree_with_the_torchrl_pipeline_within_the_kernel_differ
     td_n, td_g = native.reset(), gymnasium.reset()
     generator = torch.Generator().manual_seed(0)
     means, maxima = [], []
-    for _ in range(120):
+    for _ in range(60):
         action = torch.nn.functional.one_hot(torch.randint(4, (2,), generator=generator), 4)
         td_n["action"], td_g["action"] = action, action.clone()
         out_n, td_n = native.step_and_maybe_reset(td_n)

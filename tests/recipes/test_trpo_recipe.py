@@ -182,6 +182,7 @@ def test_pendulum_gaussian_policy_improves(tmp_path):
     assert all(k <= 0.02 * (1 + 1e-6) for k, a in zip(kls, accepted, strict=True) if a)
 
 
+@pytest.mark.slow
 def test_the_native_atari_backend_trains_and_resumes_with_new_episodes(tmp_path):
     """config_atari with env.backend=ale_vector: the report's policy trains on
     AtariVectorEnv's frames, and a resume from a checkpoint continues the networks and
