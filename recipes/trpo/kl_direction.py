@@ -95,6 +95,20 @@ def load(run_dir: Path) -> dict:
     return {"dir": str(run_dir), "direction": direction, "eval_policy": policy, **summary}
 
 
+def git_commit() -> str:
+    """HEAD's hash, with ``-dirty`` when tracked files differ from it ("unknown" outside a
+    git checkout)."""
+    root = TRAIN.parents[2]
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                              text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=root, capture_output=True, text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("-dirty" if dirty else "")
+
+
 def final_sampled_return(run_dir: Path, episodes: int) -> float | None:
     """The mean return of the run's last checkpoint's *sampled* policy over ``episodes``
     episodes (recipes/evaluate.py, seeded 20000 + i); ``None`` without a checkpoint."""
@@ -247,6 +261,7 @@ def main() -> None:
                         help="sampled episodes of each run's final policy (0: skip)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
+    commit = git_commit()  # before the runs: the code they ran
     run_dirs = args.plot_only or run_all(args.config_name, args.seeds, args.out, overrides,
                                          RECIPES[args.recipe])
     runs = [load(d) for d in run_dirs]
@@ -269,7 +284,9 @@ def main() -> None:
     }
     comparison = comparison_table(per_run, args.action_names)
     (args.out / "kl_direction.json").write_text(json.dumps(
-        {"runs": [r["dir"] for r in runs], "by_direction": table, "per_run": per_run,
+        {"command": " ".join(["python recipes/trpo/kl_direction.py", *sys.argv[1:]]),
+         ("analysed_at_commit" if args.plot_only else "commit"): commit,
+         "runs": [r["dir"] for r in runs], "by_direction": table, "per_run": per_run,
          "comparison": comparison,
          "final_episodes": args.final_episodes, "late_fraction": LATE_FRACTION}, indent=1))
     (args.out / "kl_direction.md").write_text(to_markdown(comparison))
