@@ -159,7 +159,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         vine = VineSampler(cfg.env.id, actor, n_states=cfg.vine.n_states,
                            rollout_length=cfg.vine.rollout_length, stride=cfg.vine.stride,
                            gamma=cfg.loss.gamma, seed=cfg.seed, device=device,
-                           **env_options(cfg))
+                           grayscale=cfg.env.grayscale)  # the gymnasium backend's frames
 
         def vine_batches():
             while frames < cfg.collector.total_frames:

@@ -86,6 +86,7 @@ def alive(pid: int) -> bool:
     return not Path(f"/proc/{pid}/status").read_text().count("zombie")
 
 
+@pytest.mark.slow
 def test_two_workers_update_the_shared_model_and_the_return_rises(tmp_path):
     proc = run(tmp_path / "run", "collector.total_frames=20000", "eval.interval_frames=5000")
     assert proc.returncode == 0, proc.stderr[-2000:]
