@@ -67,7 +67,7 @@ def test_v5_settings_give_the_gymnasium_emulator_frame_for_frame():
 
 
 def test_resized_frames_agree_with_the_torchrl_pipeline_within_the_kernel_difference():
-    """OpenCV's area resize (ale-py) against TorchRL's antialiased bilinear Resize (the
+    """ale-py's C++ resize against TorchRL's antialiased bilinear Resize (the
     gymnasium backend), on the same emulator frames: measured 0.007 mean and 0.12 max."""
     native, gymnasium = _pair(2)
     td_n, td_g = native.reset(), gymnasium.reset()

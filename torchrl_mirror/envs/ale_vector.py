@@ -11,20 +11,18 @@ the frame's own size, where its resize is the identity: it maps uint8 to [0, 1] 
 Its defaults are not v5's. :func:`v5_vector_settings` sets each one explicitly, to what
 ``gym.make("ALE/Breakout-v5")`` does:
 
-=============================  ===========================  =====================
-setting                        v5 (the gymnasium backend)   AtariVectorEnv default
-=============================  ===========================  =====================
-sticky actions                 0.25                         0
-frame skip                     4                            4
-no-op starts                   none                         up to 30
-FIRE on reset                  no                           yes
-reward clipping                no                           yes
-max-pooling of the last frames no                           yes
-episode per life               no (per game)                no
-stacked frames                 1                            4
-action set                     minimal                      minimal
-episode cap                    108,000 emulator frames      108,000
-=============================  ===========================  =====================
+| setting | v5 (the gymnasium backend) | AtariVectorEnv default |
+|---|---|---|
+| sticky actions | 0.25 | 0 |
+| frame skip | 4 | 4 |
+| no-op starts | none | up to 30 |
+| FIRE on reset | no | yes |
+| reward clipping | no | yes |
+| max-pooling of the last frames | no | yes |
+| episode per life | no (per game) | no |
+| stacked frames | 1 | 4 |
+| action set | minimal | minimal |
+| episode cap | 108,000 emulator frames | 108,000 |
 
 Autoreset is ``SameStep``: a copy that ends resets within the same ``step``, and TorchRL's
 ``GymWrapper`` puts the true last frame in ``("next", "observation")`` and hands out the
@@ -33,7 +31,7 @@ batch (the ``NextStep`` mode's trap, which ``tests/envs/test_ale_vector.py`` che
 
 **Frames.** The emulators are the same: with sticky actions off, the same seed and the same
 actions, the 210×160 grayscale frames equal the gymnasium backend's pixel for pixel
-(tested). The resize differs: ale-py resizes with OpenCV's area interpolation, the
+(tested). The resize differs: ale-py resizes in C++ with its own kernel, the
 gymnasium backend with TorchRL's antialiased bilinear ``Resize``. Along a Breakout rollout
 the two 64×64 frames differ by 0.007 on average (of a [0, 1] range) and by at most about
 0.12 at the edges of the paddle, ball and bricks (``tests/envs/test_ale_vector.py``

@@ -100,7 +100,7 @@ def collector_state(collector) -> dict[str, Any]:
 def load_collector_state(collector, state: dict[str, Any]) -> None:
     """Put a collector built like the saved one back at the saved step. When the saved
     env state holds no simulators (an ``AtariVectorEnv``, see
-    :func:`~torchrl_mirror.envs.snapshot.is_restorable`), the collector keeps its own
+    :func:`~torchrl_mirror.envs.is_restorable`), the collector keeps its own
     freshly reset step instead: the emulators start new episodes, so the resume is not
     exact."""
     name = _carrier_name(collector)
