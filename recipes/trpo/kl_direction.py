@@ -238,7 +238,9 @@ def plot(runs: list[dict], path: Path, action_names: list[str] | None) -> None:
         unique = dict(zip(labels, handles, strict=True))
         ax.legend(unique.values(), unique.keys(), fontsize=8)
     env = runs[0]["env"] if runs else ""
-    fig.suptitle(f"TRPO on {env}: KL(π_old‖π) (forward) against KL(π‖π_old) (reverse)")
+    algorithm = runs[0].get("algorithm", "trpo").split()[0].upper() if runs else "TRPO"
+    fig.suptitle(f"{algorithm} on {env}: KL(π_old‖π) (forward) against KL(π‖π_old) "
+                 "(reverse)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
