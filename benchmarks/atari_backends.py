@@ -33,17 +33,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).parent))
 from protocol import recorded_command  # noqa: E402
+from run import git_commit  # noqa: E402
 
 BACKENDS = ("gymnasium", "ale_vector")
-
-
-def commit() -> str:
-    """HEAD's hash, with ``-dirty`` when tracked files differ from it."""
-    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
-                          text=True).stdout.strip()
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
-                           capture_output=True, text=True).stdout.strip()
-    return head + ("-dirty" if dirty else "")
 
 
 def train_fps(backend: str, batches: int, seed: int, extra: list[str]) -> dict:
@@ -72,7 +64,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
     parser.add_argument("overrides", nargs="*", help="extra recipe overrides for both")
     args = parser.parse_args(argv)
-    stamp = commit()
+    stamp = git_commit(args.out)
     runs = []
     for r in range(args.rounds):
         for backend in BACKENDS:
@@ -88,8 +80,8 @@ def main(argv=None) -> dict:
               "median_fps": {b: statistics.median(v) for b, v in fps.items()},
               "paired_ratios": paired, "median_ratio": statistics.median(paired),
               "runs": runs}
-    if commit() != stamp:
-        result["note"] = f"HEAD moved during the runs (now {commit()})"
+    if (now := git_commit(args.out)) != stamp:
+        result["note"] = f"HEAD moved during the runs (now {now})"
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "atari_backends.json").write_text(json.dumps(result, indent=1) + "\n")
     print(f"ale_vector ÷ gymnasium: {result['median_ratio']:.2f} (median of {paired})")
