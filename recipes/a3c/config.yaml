@@ -51,6 +51,8 @@ optim:
   name: rmsprop              # rmsprop (shared statistics, as in A3C) | adam
   lr: 0.0007
   critic_lr: 0.0007
+  lr_schedule: linear        # linear: both rates annealed to 0 over collector.total_frames
+                             # (all workers' frames; the A3C paper's schedule) | constant
   eps: 0.00001
   max_grad_norm: 0.5
 

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import importlib.util
 import sys
+from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 from typing import NoReturn
@@ -44,10 +45,12 @@ from torchrl_mirror.exact import StepSizeSchedule
 from torchrl_mirror.models import ACTIVATIONS, make_critic
 from torchrl_mirror.objectives import ConditionalEntropyLoss, CriticLoss, SurrogateLoss
 from torchrl_mirror.optim import (
+    LR_SCHEDULES,
     OPTIMIZERS,
     DualAveraging,
     load_shared_state_dict,
     make_optimizer,
+    progress_lr_decay,
 )
 from torchrl_mirror.training import (
     ConfigError,
@@ -115,6 +118,8 @@ def check_config(cfg: DictConfig) -> None:
           f"must be in [0, 1], got {cfg.loss.gae_lambda}")
     check(cfg.variant != "a3c" or cfg.loss.entropy_coeff > 0, "loss.entropy_coeff",
           f"must be > 0, got {cfg.loss.entropy_coeff}")
+    check(cfg.optim.get("lr_schedule", "constant") in LR_SCHEDULES, "optim.lr_schedule",
+          f"one of {list(LR_SCHEDULES)}, got {cfg.optim.get('lr_schedule')!r}")
     check(cfg.optim.name in OPTIMIZERS, "optim.name", f"one of {OPTIMIZERS}, got "
           f"{cfg.optim.name!r}")
     for key in ("lr", "critic_lr", "eps", "max_grad_norm"):
@@ -137,10 +142,18 @@ def build_models(cfg: DictConfig):
 
 
 class Learner:
-    """One worker's (or the Ray learner's) update: returns → DA step → critic step."""
+    """One worker's (or the Ray learner's) update: returns → DA step → critic step.
 
-    def __init__(self, cfg: DictConfig, actor, critic, actor_optim, critic_optim) -> None:
+    ``progress()`` is the run's share of frames done over all workers: both learning
+    rates follow ``optim.lr_schedule`` over it (linear: to 0 at the last frame, as in the
+    A3C paper)."""
+
+    def __init__(self, cfg: DictConfig, actor, critic, actor_optim, critic_optim,
+                 progress: Callable[[], float]) -> None:
         self.cfg = cfg
+        schedule = cfg.optim.get("lr_schedule", "constant")
+        self.lr_decays = [progress_lr_decay(opt, progress, schedule)
+                          for opt in (actor_optim, critic_optim)]
         beta = cfg.loss.entropy_coeff if cfg.variant == "a3c" else 1.0  # fix: set per step
         self.entropy = ConditionalEntropyLoss(actor, coeff=beta)
         self.dual_averaging = DualAveraging(
@@ -177,6 +190,8 @@ class Learner:
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.critic.parameters(), self.cfg.optim.max_grad_norm)
         self.critic_optim.step()
+        for decay in self.lr_decays:  # the rate of the next update, at the frames now
+            decay.step()
         return {"policy_entropy": float(info["policy_entropy"]),
                 "entropy_coeff": float(info["entropy_coeff"]), "critic_loss": loss.item()}
 
@@ -208,7 +223,8 @@ def worker(rank, control, cfg_dict, actor, critic, actor_optim, critic_optim,
     seed = cfg.seed * 1000 + rank + 1 + counters.total_frames()  # a resume does not replay
     torch.manual_seed(seed)
     env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed, **env_options(cfg))
-    learner = Learner(cfg, actor, critic, actor_optim, critic_optim)
+    learner = Learner(cfg, actor, critic, actor_optim, critic_optim,
+                      progress=lambda: counters.total_frames() / cfg.collector.total_frames)
     collector = Collector(env, actor, frames_per_batch=cfg.collector.t_max * cfg.env.num_envs,
                           total_frames=-1, auto_register_policy_transforms=False,
                           track_traj_ids=False)
@@ -367,7 +383,10 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
         total_frames=cfg.collector.total_frames - start_frames,
         seed=cfg.seed + start_frames,  # workers seeded apart (A3C runs on the CPU)
     )
-    learner = Learner(cfg, actor, critic, actor_optim, critic_optim)
+    tracker = None  # the learner's progress reads the tracker's frames once it exists
+    learner = Learner(cfg, actor, critic, actor_optim, critic_optim,
+                      progress=lambda: (tracker.frames if tracker else start_frames)
+                      / cfg.collector.total_frames)
     updates = start_updates  # k of the dual averaging, on from the checkpoint's
     tracker = Tracker(run, algorithm=f"a3c ({cfg.variant}, ray)", env_id=cfg.env.id,
                       total_frames=cfg.collector.total_frames, evaluate=evaluate,

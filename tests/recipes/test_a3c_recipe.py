@@ -171,6 +171,8 @@ def test_ray_backend_with_two_workers(tmp_path):
         ("variant=sync", "variant: one of ['a3c', 'dual_averaging'], got 'sync'"),
         ("workers=0", "workers: must be an integer ≥ 1, got 0"),
         ("optim.name=sgd", "optim.name: one of ('rmsprop', 'adam'), got 'sgd'"),
+        ("optim.lr_schedule=cosine",
+         "optim.lr_schedule: one of ['constant', 'linear'], got 'cosine'"),
         ("backend=mpi", "backend: hogwild or ray, got 'mpi'"),
         ("loss.entropy_coeff=0", "loss.entropy_coeff: must be > 0, got 0"),
         ("env.id=CartPole-v9",

@@ -10,12 +10,14 @@
 | resuming: state from a checkpoint, settings from the constructor | :func:`load_optimizer_state` |
 | TRPO's linear algebra | :func:`conjugate_gradient`, :func:`kl_hessian_vector_product` |
 | MDPO's annealed step size t_k (the penalty 1/t_k on D_C) | :class:`ProximalStepSize` |
+| A3C's learning rate annealed over the run's frames (all workers) | :func:`progress_lr_decay` |
 """
 
 from torchrl_mirror.optim.cg import CGInfo, conjugate_gradient
 from torchrl_mirror.optim.closed_form import ClosedForm, ClosedFormSettings
 from torchrl_mirror.optim.dual_averaging import DualAveraging
 from torchrl_mirror.optim.fisher import flat_grad, kl_hessian_vector_product
+from torchrl_mirror.optim.lr_decay import LR_SCHEDULES, progress_lr_decay
 from torchrl_mirror.optim.mirror_descent import MODES, MirrorDescent
 from torchrl_mirror.optim.proximal import Proximal, ProximalSettings
 from torchrl_mirror.optim.shared import (
@@ -54,4 +56,6 @@ __all__ = [
     "load_shared_state_dict",
     "load_optimizer_state",
     "OPTIMIZERS",
+    "LR_SCHEDULES",
+    "progress_lr_decay",
 ]

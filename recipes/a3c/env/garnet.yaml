@@ -20,3 +20,6 @@ loss:
 
 eval:
   interval_frames: 10000
+
+optim:
+  lr_schedule: constant       # the variants' limits are the comparison: no annealing
