@@ -1,0 +1,154 @@
+"""One recipe config over several seeds: how its runs end, in one table with its commit.
+
+    bash .ci/venv python benchmarks/seed_sweep.py --recipe a3c --seeds 0-4 \\
+        --out benchmarks/results/a3c_default_500k -- eval.interval_frames=50000
+    bash .ci/venv python benchmarks/seed_sweep.py --recipe trpo --seeds 5-9 \\
+        --config-name config_acrobot --out benchmarks/results/trpo_acrobot
+
+Runs ``recipes/<recipe>/train.py -m seed=...`` (Hydra's basic launcher: one job at a
+time, so frames/s are each run's alone; an A3C job starts its own workers), with the
+overrides after ``--`` and ``logger.backend=none``, into a temporary sweep folder. Then
+writes into ``--out``: ``runs.jsonl`` (per seed: frames, training frames/s, final and
+best evaluation return, the frame of the first evaluation at or above the protocol's
+threshold and the frame from which every later one stays there, the evaluation curve),
+``table.md`` and ``meta.json`` (date, commit, command, machine). Reported, never
+asserted: what "the default run ends ≥ 475 on 5 of 5 seeds" rests on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+from datetime import date
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).parent))
+from omegaconf import OmegaConf  # noqa: E402
+from protocol import THRESHOLDS, first_and_stable, recorded_command  # noqa: E402
+from run import git_commit  # noqa: E402
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-4"`` → [0, 1, 2, 3, 4]; ``"5,7"`` → [5, 7].
+
+    Example:
+        >>> parse_seeds("5-9"), parse_seeds("0,3")
+        ([5, 6, 7, 8, 9], [0, 3])
+    """
+    try:
+        if "-" in text:
+            first, last = (int(x) for x in text.split("-"))
+            seeds = list(range(first, last + 1))
+        else:
+            seeds = [int(x) for x in text.split(",")]
+    except ValueError:
+        raise SystemExit(f"--seeds: a range FIRST-LAST or a comma list, got {text!r}") from None
+    if not seeds:
+        raise SystemExit(f"--seeds: no seed in {text!r}")
+    return seeds
+
+
+def seed_record(seed: int, summary: dict) -> dict:
+    """One runs.jsonl line from a run's summary.json."""
+    threshold = THRESHOLDS.get(summary["env"])
+    first, stable = (first_and_stable(summary["eval_curve"], threshold)
+                     if threshold is not None else (None, None))
+    return {"seed": seed, "env": summary["env"], "algorithm": summary["algorithm"],
+            "frames": summary["frames"], "fps": summary["fps"],
+            "final_eval_return": summary["final_eval_return"],
+            "best_eval_return": summary["best_eval_return"], "threshold": threshold,
+            "first_at_threshold": first, "stable_from": stable,
+            "eval_curve": summary["eval_curve"]}
+
+
+def table(records: list[dict]) -> str:
+    """The markdown table of ``records`` and a line of medians."""
+    def frame(x):
+        return "never" if x is None else f"{x:,}"
+
+    lines = ["| seed | final eval return | best | first ≥ threshold | stable from | frames/s |",
+             "|---|---|---|---|---|---|"]
+    for r in records:
+        lines.append(f"| {r['seed']} | {r['final_eval_return']:.1f} | "
+                     f"{r['best_eval_return']:.1f} | {frame(r['first_at_threshold'])} | "
+                     f"{frame(r['stable_from'])} | {r['fps']:,.0f} |")
+    threshold = records[0]["threshold"]
+    if threshold is not None:
+        ended = sum(r["final_eval_return"] >= threshold for r in records)
+        final = statistics.median(r["final_eval_return"] for r in records)
+        fps = statistics.median(r["fps"] for r in records)
+        lines.append(f"\nFinal evaluation ≥ {threshold:g} on {ended} of {len(records)} seeds; "
+                     f"median final {final:.1f}, median frames/s {fps:,.0f}.")
+    return "\n".join(lines) + "\n"
+
+
+def run_sweep(recipe: str, seeds: list[int], config_name: str | None, overrides: list[str],
+              sweep: Path) -> None:
+    """The recipe's Hydra multirun over ``seeds`` into ``sweep`` (one job at a time)."""
+    cmd = [sys.executable, str(ROOT / "recipes" / recipe / "train.py"),
+           *(["--config-name", config_name] if config_name else []),
+           "-m", f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=${seed}",
+           "hydra/launcher=basic", f"seed={','.join(map(str, seeds))}",
+           "logger.backend=none", *overrides]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    proc = subprocess.run(cmd, cwd=ROOT, env=env)
+    if proc.returncode:
+        raise SystemExit(f"the sweep failed (status {proc.returncode}); nothing written")
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    split = argv.index("--") if "--" in argv else len(argv)
+    ours, overrides = argv[:split], argv[split + 1:]
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--recipe", required=True, choices=sorted(
+        d.name for d in (ROOT / "recipes").iterdir() if (d / "train.py").exists()))
+    p.add_argument("--config-name", default=None, help="the recipe's config (config.yaml)")
+    p.add_argument("--seeds", default="0-4", help="FIRST-LAST or a comma list")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--from-sweep", type=Path, default=None,
+                   help="tabulate a finished sweep folder (subfolders named by seed) "
+                        "instead of running one; needs --commit")
+    p.add_argument("--commit", default=None, help="with --from-sweep: the commit it ran")
+    args = p.parse_args(ours)
+    seeds = parse_seeds(args.seeds)
+    if args.from_sweep is not None and not args.commit:
+        raise SystemExit("--from-sweep needs --commit (the commit the sweep ran on)")
+    commit = args.commit or git_commit(args.out)
+    with tempfile.TemporaryDirectory() as tmp:
+        sweep = args.from_sweep or Path(tmp)
+        if args.from_sweep is None:
+            run_sweep(args.recipe, seeds, args.config_name, overrides, sweep)
+        missing = [s for s in seeds if not (sweep / str(s) / "summary.json").exists()]
+        if missing:
+            raise SystemExit(f"no summary.json for seeds {missing} in the sweep; nothing written")
+        records = [seed_record(s, json.loads((sweep / str(s) / "summary.json").read_text()))
+                   for s in seeds]
+    args.out.mkdir(parents=True, exist_ok=True)
+    shown = [a for i, a in enumerate(argv) if not (a == "--from-sweep" or (
+        i and argv[i - 1] == "--from-sweep"))]
+    command = recorded_command("seed_sweep.py", shown)
+    if args.from_sweep is not None:  # the recipe command that sweep ran, from Hydra's record
+        task = OmegaConf.load(args.from_sweep / "multirun.yaml").hydra.overrides.task
+        command += (f" (tabulating \"python recipes/{args.recipe}/train.py -m "
+                    f"{' '.join(o for o in task if not o.startswith('hydra.'))}\")")
+    meta = {"date": str(date.today()), "commit": commit, "command": command,
+            "machine": {"cpu": platform.processor() or platform.machine(),
+                        "cores": os.cpu_count(), "python": platform.python_version()}}
+    (args.out / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    (args.out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
+    body = (f"{records[0]['algorithm']} on {records[0]['env']}, seeds {args.seeds}; "
+            f"{meta['date']}, commit {commit}, `{command}`.\n\n" + table(records))
+    (args.out / "table.md").write_text(body)
+    print(body)
+
+
+if __name__ == "__main__":
+    main()
