@@ -76,7 +76,8 @@ MDPO = {"CartPole-v1": ("config", ()), "Acrobot-v1": ("config_acrobot", ()),
 
 OURS = {  # adding a recipe is one entry
     "trpo": Recipe("torchrl_mirror TRPO", "recipes/trpo/train.py",
-                   {**CLASSIC, "CartPole-v1": ("config_fast", ())}),
+                   {**CLASSIC, "CartPole-v1": ("config_fast", ()),
+                    "Acrobot-v1": ("config_acrobot", ())}),
     "trpo-8envs": Recipe("torchrl_mirror TRPO, config.yaml (8 envs)", "recipes/trpo/train.py",
                          {"CartPole-v1": ("config", ())}),
     "reps": Recipe("torchrl_mirror REPS", "recipes/reps/train.py", CLASSIC),

@@ -4,7 +4,7 @@
 
 defaults:
   - _self_
-  - env: cartpole   # env=breakout|cartpole|pendulum|minatar_breakout
+  - env: cartpole   # env=acrobot|breakout|cartpole|pendulum|minatar_breakout
   - preset: none   # preset=fast|none
   - override hydra/launcher: joblib  # --multirun: parallel jobs, one per core
 

@@ -25,7 +25,8 @@ def _hydra(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 @pytest.mark.parametrize("recipe,config,group", [
     ("trpo", "config_atari", "env=breakout"), ("trpo", "config_pendulum", "env=pendulum"),
-    ("trpo", "config_fast", "preset=fast"), ("reps", "config_atari", "env=breakout"),
+    ("trpo", "config_fast", "preset=fast"),
+    ("trpo", "config_acrobot", "env=acrobot"), ("reps", "config_atari", "env=breakout"),
     ("reps", "config_pendulum", "env=pendulum"), ("reps", "config_riverswim", "env=riverswim"),
     ("a3c", "config_atari", "env=breakout"), ("a3c", "config_garnet", "env=garnet"),
     ("mdpo", "config_acrobot", "env=acrobot"), ("mdpo", "config_pendulum", "env=pendulum"),

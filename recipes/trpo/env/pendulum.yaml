@@ -15,8 +15,10 @@ loss:
 
 optim:
   max_kl: 0.02
-  critic_lr: 0.003
-  critic_epochs: 20
+  critic_lr: 0.01             # 20 passes in minibatches of 512 (80 Adam steps a batch):
+  critic_epochs: 20           # the 128-row minibatches' curves on seeds 0-4 (median
+  critic_minibatch: 512       # stable -200 from 61,440 at 100k frames, 5 of 5) at 1.5-1.6x
+                              # the frames/s (seed 0 alone, twice each, 2026-12-17)
 
 eval:
   interval_frames: 10000
