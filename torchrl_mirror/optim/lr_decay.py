@@ -34,6 +34,7 @@ from torch.optim.lr_scheduler import LambdaLR
 __all__ = ["LR_SCHEDULES", "progress_lr_decay"]
 
 LR_SCHEDULES = ("constant", "linear")
+"""``"linear"``: lr₀ · max(0, 1 − progress), A3C's annealing to 0; ``"constant"``: lr₀."""
 
 
 def _factor(schedule: str, progress: float) -> float:
