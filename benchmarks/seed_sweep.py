@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -32,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).parent))
 from omegaconf import OmegaConf  # noqa: E402
 from protocol import THRESHOLDS, first_and_stable, recorded_command  # noqa: E402
-from run import git_commit  # noqa: E402
+from run import git_commit, machine  # noqa: E402
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -140,8 +139,7 @@ def main(argv: list[str] | None = None) -> None:
         command += (f" (tabulating \"python recipes/{args.recipe}/train.py -m "
                     f"{' '.join(o for o in task if not o.startswith('hydra.'))}\")")
     meta = {"date": str(date.today()), "commit": commit, "command": command,
-            "machine": {"cpu": platform.processor() or platform.machine(),
-                        "cores": os.cpu_count(), "python": platform.python_version()}}
+            "machine": machine()}
     (args.out / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
     (args.out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
     body = (f"{records[0]['algorithm']} on {records[0]['env']}, seeds {args.seeds}; "

@@ -118,8 +118,8 @@ def check_config(cfg: DictConfig) -> None:
           f"must be in [0, 1], got {cfg.loss.gae_lambda}")
     check(cfg.variant != "a3c" or cfg.loss.entropy_coeff > 0, "loss.entropy_coeff",
           f"must be > 0, got {cfg.loss.entropy_coeff}")
-    check(cfg.optim.get("lr_schedule", "constant") in LR_SCHEDULES, "optim.lr_schedule",
-          f"one of {list(LR_SCHEDULES)}, got {cfg.optim.get('lr_schedule')!r}")
+    check(cfg.optim.lr_schedule in LR_SCHEDULES, "optim.lr_schedule",
+          f"one of {list(LR_SCHEDULES)}, got {cfg.optim.lr_schedule!r}")
     check(cfg.optim.name in OPTIMIZERS, "optim.name", f"one of {OPTIMIZERS}, got "
           f"{cfg.optim.name!r}")
     for key in ("lr", "critic_lr", "eps", "max_grad_norm"):
@@ -151,8 +151,7 @@ class Learner:
     def __init__(self, cfg: DictConfig, actor, critic, actor_optim, critic_optim,
                  progress: Callable[[], float]) -> None:
         self.cfg = cfg
-        schedule = cfg.optim.get("lr_schedule", "constant")
-        self.lr_decays = [progress_lr_decay(opt, progress, schedule)
+        self.lr_decays = [progress_lr_decay(opt, progress, cfg.optim.lr_schedule)
                           for opt in (actor_optim, critic_optim)]
         beta = cfg.loss.entropy_coeff if cfg.variant == "a3c" else 1.0  # fix: set per step
         self.entropy = ConditionalEntropyLoss(actor, coeff=beta)
