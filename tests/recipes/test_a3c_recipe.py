@@ -154,8 +154,10 @@ def test_the_dual_averaging_variant_trains_with_a_falling_entropy_coefficient(tm
 
 @pytest.mark.slow
 def test_ray_backend_with_two_workers(tmp_path):
+    # 2,000 frames is a smoke budget: at the full rate throughout (the default anneals it
+    # to 0 by frame 2,000, which halves the learning this asserts)
     proc = run(tmp_path / "run", "backend=ray", "workers=2", "collector.total_frames=2000",
-               timeout=400)
+               "optim.lr_schedule=constant", timeout=400)
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = summary_of(tmp_path / "run")
     assert summary["backend"] == "ray" and summary["frames"] == 2000
