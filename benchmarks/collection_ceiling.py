@@ -65,8 +65,8 @@ from protocol import bootstrap_ci, recorded_command  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = [  # (env id, recipe config, overrides, target ratio)
-    ("CartPole-v1", "config", (), 0.30),
-    ("CartPole-v1", "config_fast", (), 0.30),
+    ("CartPole-v1", "config_sample_efficient", (), 0.30),  # 8 envs (the default until 12-17)
+    ("CartPole-v1", "config_fast", (), 0.30),  # 128 envs: the default CartPole settings
     ("ALE/Breakout-v5", "config_atari", ("env.grayscale=transform",), 0.70),
     ("ALE/Breakout-v5", "config_atari", (), 0.70),
     ("ALE/Breakout-v5", "config_atari", ("env.backend=ale_vector",), 0.70),

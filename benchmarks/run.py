@@ -76,10 +76,10 @@ MDPO = {"CartPole-v1": ("config", ()), "Acrobot-v1": ("config_acrobot", ()),
 
 OURS = {  # adding a recipe is one entry
     "trpo": Recipe("torchrl_mirror TRPO", "recipes/trpo/train.py",
-                   {**CLASSIC, "CartPole-v1": ("config_fast", ()),
-                    "Acrobot-v1": ("config_acrobot", ())}),
-    "trpo-8envs": Recipe("torchrl_mirror TRPO, config.yaml (8 envs)", "recipes/trpo/train.py",
-                         {"CartPole-v1": ("config", ())}),
+                   {**CLASSIC, "Acrobot-v1": ("config_acrobot", ())}),  # CartPole: 128 envs
+    "trpo-8envs": Recipe("torchrl_mirror TRPO, config_sample_efficient (8 envs)",
+                         "recipes/trpo/train.py",
+                         {"CartPole-v1": ("config_sample_efficient", ())}),
     "reps": Recipe("torchrl_mirror REPS", "recipes/reps/train.py", CLASSIC),
     "mdpo": Recipe("torchrl_mirror MDPO (reverse KL)", "recipes/mdpo/train.py", MDPO),
     "mdpo-forward": Recipe("torchrl_mirror MDPO (forward KL)", "recipes/mdpo/train.py",

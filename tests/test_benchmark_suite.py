@@ -167,7 +167,7 @@ def test_collection_ceiling_reports_ratios(tmp_path):
     rows = collection_ceiling.main(["--envs", "CartPole-v1", "--raw-steps", "800",
                                     "--batches", "3", "--repeats", "1", "--out", str(tmp_path)])
     assert [(r["config"], r["num_envs"]) for r in rows] == [
-        ("recipes/trpo/config.yaml", 8), ("recipes/trpo/config_fast.yaml", 128)]
+        ("recipes/trpo/config_sample_efficient.yaml", 8), ("recipes/trpo/config_fast.yaml", 128)]
     for row in rows:
         assert row["target"] == 0.30 and row["rounds"] == 3
         samples = row["samples"]
@@ -180,7 +180,7 @@ def test_collection_ceiling_reports_ratios(tmp_path):
     saved = json.loads((tmp_path / "collection_ceiling.json").read_text())
     assert [r["env"] for r in saved] == ["CartPole-v1", "CartPole-v1"]
     md = (tmp_path / "collection_ceiling.md").read_text()
-    assert "| CartPole-v1 (`recipes/trpo/config.yaml`)" in md
+    assert "| CartPole-v1 (`recipes/trpo/config_sample_efficient.yaml`) | 8 × 1,024 |" in md
     assert "| CartPole-v1 (`recipes/trpo/config_fast.yaml`) | 128 × 4,096 |" in md
 
 
@@ -218,14 +218,15 @@ def test_collection_ceiling_keeps_the_rows_it_did_not_measure(tmp_path):
                 "pipeline_frames_per_s": 50.0, "pipeline_random_policy_frames_per_s": 60.0,
                 "ratio": 0.5, "ratio_random_policy": 0.6, "target": 0.7, "met": False,
                 "date": "2026-01-01", "command": "earlier", "repeats": 3}
-    stale = dict(breakout, env="CartPole-v1", config="recipes/trpo/config.yaml", ratio=9.0)
+    stale = dict(breakout, env="CartPole-v1", config="recipes/trpo/config_sample_efficient.yaml",
+                 ratio=9.0)
     undated = {k: v for k, v in breakout.items() if k not in ("date", "command")}
     undated["config"] = "recipes/trpo/config_atari.yaml env.grayscale=transform"
     (tmp_path / "collection_ceiling.json").write_text(json.dumps([breakout, stale, undated]))
     rows = collection_ceiling.main(["--envs", "CartPole-v1", "--raw-steps", "800",
                                     "--batches", "1", "--repeats", "1", "--out", str(tmp_path)])
     # CASES order; the CartPole row measured now replaces the stale one, Breakout's stays
-    assert [r["config"] for r in rows] == ["recipes/trpo/config.yaml",
+    assert [r["config"] for r in rows] == ["recipes/trpo/config_sample_efficient.yaml",
                                           "recipes/trpo/config_fast.yaml",
                                           "recipes/trpo/config_atari.yaml"]
     assert rows[0]["ratio"] != 9.0 and rows[0]["repeats"] == 1

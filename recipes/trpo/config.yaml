@@ -4,8 +4,9 @@
 
 defaults:
   - _self_
-  - env: cartpole   # env=acrobot|breakout|cartpole|pendulum|minatar_breakout
-  - preset: none   # preset=fast|none
+  - env: cartpole   # env=acrobot|breakout|cartpole|pendulum|minatar_breakout (each group
+                    # sets its env's tuned settings over this file's base values)
+  - preset: none   # preset=fast|sample_efficient|none
   - override hydra/launcher: joblib  # --multirun: parallel jobs, one per core
 
 seed: 0
@@ -14,7 +15,8 @@ threads: 1                   # torch CPU threads
 
 env:
   id: CartPole-v1            # any gymnasium id; ALE/... ids get the report's pixel pipeline
-  num_envs: 8                # copies stepped together in one SyncVectorEnv
+  num_envs: 8                # copies stepped together in one SyncVectorEnv (the base value;
+                             # env/cartpole.yaml, the default, sets 128)
   grayscale: emulator        # ALE ids: emulator (ALE renders grayscale) | transform
                              # (RGB frames → TorchRL GrayScale); torchrl_mirror/envs/atari.py
   backend: gymnasium         # ALE ids: gymnasium (a gym.make per copy, stepped in Python) |
@@ -23,7 +25,7 @@ env:
   emulator_threads: 0        # ale_vector's C++ threads (0: one per core but one, ≥ 1)
 
 collector:
-  frames_per_batch: 1024     # frames per TRPO iteration, all copies together
+  frames_per_batch: 1024     # frames per TRPO iteration, all copies together (CartPole: 4096)
   total_frames: 100000
   backend: local             # local (one process) | ray (TorchRL's Ray collector, sync)
   num_collectors: 2          # Ray workers when backend=ray
@@ -55,9 +57,9 @@ optim:
   fisher_stride: 1           # the Fisher-vector products on every k-th row (1: all)
   backtrack_ratio: 0.8
   max_backtracks: 10
-  critic_lr: 0.001           # Adam on the value network
-  critic_epochs: 10          # passes over each batch
-  critic_minibatch: 128
+  critic_lr: 0.001           # Adam on the value network (CartPole: 0.003)
+  critic_epochs: 10          # passes over each batch (CartPole: 6)
+  critic_minibatch: 128      # (CartPole: 256)
 
 eval:
   interval_frames: 5000      # deterministic evaluation every this many frames (and at 0)

@@ -25,7 +25,7 @@ def _hydra(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 @pytest.mark.parametrize("recipe,config,group", [
     ("trpo", "config_atari", "env=breakout"), ("trpo", "config_pendulum", "env=pendulum"),
-    ("trpo", "config_fast", "preset=fast"),
+    ("trpo", "config_sample_efficient", "preset=sample_efficient"),
     ("trpo", "config_acrobot", "env=acrobot"), ("reps", "config_atari", "env=breakout"),
     ("reps", "config_pendulum", "env=pendulum"), ("reps", "config_riverswim", "env=riverswim"),
     ("a3c", "config_atari", "env=breakout"), ("a3c", "config_garnet", "env=garnet"),
@@ -35,6 +35,18 @@ def test_each_named_config_is_its_config_group_option(recipe, config, group):
     named = OmegaConf.to_container(compose(recipe, config=config))
     assert named == OmegaConf.to_container(compose(recipe, group))
     assert named != OmegaConf.to_container(compose(recipe))
+
+
+def test_the_default_cartpole_run_is_the_throughput_one_and_config_fast_still_names_it():
+    default = compose("trpo")
+    assert OmegaConf.to_container(compose("trpo", config="config_fast")) == (
+        OmegaConf.to_container(default))
+    assert (default.env.num_envs, default.collector.frames_per_batch) == (128, 4096)
+    efficient = compose("trpo", "preset=sample_efficient")
+    assert (efficient.env.num_envs, efficient.collector.frames_per_batch) == (8, 1024)
+    assert efficient.optim.critic_lr == 0.001 and efficient.env.id == "CartPole-v1"
+    # the base values the other env groups build on are the sample-efficient ones
+    assert compose("trpo", "env=breakout").optim.critic_lr == 0.001 != default.optim.critic_lr
 
 
 def test_groups_compose_on_one_line():

@@ -20,8 +20,8 @@ from recipe_cli import (
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "recipes" / "trpo" / "train.py"
-SMALL = ["env.num_envs=8", "collector.frames_per_batch=1024", "eval.episodes=5",
-         "eval.interval_frames=4096", "logger.backend=csv"]
+SMALL = ["preset=sample_efficient", "eval.episodes=5", "eval.interval_frames=4096",
+         "logger.backend=csv"]  # 8 envs, 1,024 frames per batch
 
 
 def run(run_dir: Path, *overrides: str, timeout: int = 300, small: bool = True):
@@ -98,7 +98,7 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
         ("env.grayscale=color",
          "env.grayscale must be one of ['emulator', 'transform'], got 'color'"),
         ("collector.frames_per_batch=1001",
-         "collector.frames_per_batch: must be a positive multiple of env.num_envs=8, got 1001"),
+         "collector.frames_per_batch: must be a positive multiple of env.num_envs=128, got 1001"),
         ("checkpoint.resume=/nonexistent/ckpt.pt",
          "checkpoint.resume: no such file or folder '/nonexistent/ckpt.pt'"),
         ("seed=abc", "seed: must be an integer, got 'abc'"),

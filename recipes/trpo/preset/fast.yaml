@@ -1,10 +1,10 @@
 # @package _global_
-# TRPO on CartPole-v1 for throughput: 128 copies stepped together, 4,096 frames per
-# iteration (32 steps per copy), a shorter, faster critic fit. 3.4× the frames/s of
-# config.yaml paired per seed (seeds 0-4, 2026-12-13 suite, benchmarks/results/suite),
-# for about 2.7× the frames to a stable 475 (docs/trpo.md, "Throughput"):
-#   python recipes/trpo/train.py --config-name config_fast
-# Long-episode envs (Acrobot-v1: 500 steps) need config.yaml's longer per-copy segments.
+# Throughput on any env: the default CartPole-v1 settings (recipes/trpo/env/cartpole.yaml),
+# 128 copies stepped together, 4,096 frames per iteration (32 steps per copy), a shorter,
+# faster critic fit. On CartPole-v1, 3.4x the frames/s of preset=sample_efficient paired
+# per seed (seeds 0-4, 2026-12-13 suite, benchmarks/results/suite), for about 2.7x the
+# frames to a stable 475 (docs/trpo.md, "Throughput"). Long-episode envs (Acrobot-v1:
+# 500 steps) need longer per-copy segments: config_acrobot.
 env:
   num_envs: 128
 

@@ -1,2 +1,2 @@
 # @package _global_
-# no preset: config.yaml's settings
+# no preset: the env group's settings (config.yaml's where the group sets none)
