@@ -23,6 +23,9 @@ env:
                              # ale_vector (ale-py's C++ AtariVectorEnv, v5 semantics set
                              # explicitly); torchrl_mirror/envs/ale_vector.py
   emulator_threads: 0        # ale_vector's C++ threads (0: one per core but one, ≥ 1)
+  stagger_starts: false      # cut each training copy's first episode at a random length
+                             # in the time limit, so fixed-length episodes (Pendulum) do not
+                             # stay in phase; torchrl_mirror/envs/staggered_start.py
 
 collector:
   frames_per_batch: 1024     # frames per TRPO iteration, all copies together (CartPole: 4096)

@@ -54,6 +54,7 @@ from torchrl_mirror.training import (
     runtime_state,
     save_checkpoint,
     saved_runtime,
+    training_env_options,
 )
 
 
@@ -101,7 +102,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
 
     # 1. environments: training copies, and separate evaluation copies seeded seed + 10000
     env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device,
-                   **env_options(cfg))
+                   **training_env_options(cfg))
     obs_dim = env.observation_spec["observation"].shape[-1]
 
     # 2. policy and value networks
@@ -171,7 +172,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         # TorchRL's own distributed collector: sync=True, so every batch comes from the
         # weights of the last step (on-policy); the workers' logs stay out of the way.
         collector = make_ray_collector(
-            partial(make_env, cfg.env.id, cfg.env.num_envs, **env_options(cfg)), actor,
+            partial(make_env, cfg.env.id, cfg.env.num_envs, **training_env_options(cfg)),
+            actor,
             num_collectors=cfg.collector.num_collectors, sync=True,
             frames_per_batch=cfg.collector.frames_per_batch,
             total_frames=cfg.collector.total_frames - frames,

@@ -50,6 +50,7 @@ from torchrl_mirror.envs.atari import (
 from torchrl_mirror.envs.finite_ids import is_finite, parse_finite_id
 from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
 from torchrl_mirror.envs.minatar import is_minatar, minatar_transforms, register_minatar
+from torchrl_mirror.envs.staggered_start import StaggeredStart, first_lengths
 
 __all__ = ["make_env", "is_atari", "check_env_id", "NORMALIZE_MODES", "bounds_normalization"]
 
@@ -82,14 +83,16 @@ def check_env_id(env_id: str) -> None:
         raise ValueError(f"env.id: unknown gymnasium environment {env_id!r}{hint}")
 
 
-def _single(env_id: str, atari_kwargs: dict):
+def _single(env_id: str, atari_kwargs: dict, first_length: int | None = None):
     def build():
         if is_atari(env_id):
             import ale_py
 
             gym.register_envs(ale_py)
-            return gym.make(env_id, **atari_kwargs)
-        return gym.make(env_id)  # MinAtar ids: registered by check_env_id
+            env = gym.make(env_id, **atari_kwargs)
+        else:
+            env = gym.make(env_id)  # MinAtar ids: registered by check_env_id
+        return env if first_length is None else StaggeredStart(env, first_length)
 
     return build
 
@@ -130,6 +133,7 @@ def make_env(
     normalize: str = "none",
     backend: str = "gymnasium",
     emulator_threads: int = 0,
+    stagger_starts: bool = False,
 ) -> EnvBase:
     """A batched TorchRL env over ``num_envs`` copies of ``env_id``.
 
@@ -144,7 +148,10 @@ def make_env(
     :mod:`torchrl_mirror.envs.ale_vector`). MinAtar ids (``MinAtar/...``) get their grid
     flattened to float32 (:mod:`torchrl_mirror.envs.minatar`). ``normalize="bounds"`` maps
     the observation's
-    bounded coordinates onto [-1, 1] (:func:`bounds_normalization`).
+    bounded coordinates onto [-1, 1] (:func:`bounds_normalization`). ``stagger_starts``
+    cuts each copy's first episode at a random length within the id's time limit
+    (:mod:`torchrl_mirror.envs.staggered_start`), for training envs of fixed-length
+    episodes; evaluation envs should not set it.
     """
     if normalize not in NORMALIZE_MODES:
         raise ValueError(f"env.normalize must be one of {list(NORMALIZE_MODES)}, "
@@ -155,6 +162,9 @@ def make_env(
     check_grayscale(grayscale)
     if backend not in ATARI_BACKENDS:
         raise ValueError(f"env.backend must be one of {list(ATARI_BACKENDS)}, got {backend!r}")
+    if stagger_starts and (backend == "ale_vector" or is_finite(env_id)):
+        raise ValueError("env.stagger_starts serves gymnasium ids stepped in a SyncVectorEnv, "
+                         f"not {env_id!r} with env.backend={backend!r}")
     if backend == "ale_vector":
         if not is_atari(env_id):
             raise ValueError(f"env.backend=ale_vector serves ALE ids (ALE/...), got {env_id!r}")
@@ -173,7 +183,9 @@ def make_env(
                            device=device)
         return TransformedEnv(env, Compose(RewardSum()))
     atari_kwargs = atari_make_kwargs(frame_skip, repeat_action_probability, grayscale)
-    vector = SyncVectorEnv([_single(env_id, atari_kwargs)] * num_envs,
+    lengths = (first_lengths(env_id, num_envs, seed) if stagger_starts
+               else [None] * num_envs)
+    vector = SyncVectorEnv([_single(env_id, atari_kwargs, n) for n in lengths],
                            autoreset_mode=AutoresetMode.DISABLED)
     env = GymWrapper(vector, device=device)
     transforms = []

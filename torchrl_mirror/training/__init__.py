@@ -15,6 +15,7 @@ from torchrl_mirror.training.checks import (
     env_options,
     logger_options,
     resolve_device,
+    training_env_options,
 )
 from torchrl_mirror.training.cli import (
     ConfigError,
@@ -89,6 +90,7 @@ __all__ = [
     "make_logger",
     "check_common",
     "env_options",
+    "training_env_options",
     "logger_options",
     "resolve_device",
     "configured_actor",

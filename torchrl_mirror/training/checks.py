@@ -103,6 +103,22 @@ def env_options(cfg: DictConfig) -> dict:
                                           "emulator_threads") if key in cfg.env}
 
 
+def training_env_options(cfg: DictConfig) -> dict:
+    """:func:`env_options` and, for the training envs only, ``stagger_starts=`` from
+    ``env.stagger_starts`` where the recipe has it (evaluation episodes start whole).
+
+    Example:
+        >>> from omegaconf import OmegaConf
+        >>> training_env_options(OmegaConf.create({"env": {"id": "Pendulum-v1",
+        ...                                                "stagger_starts": True}}))
+        {'stagger_starts': True}
+    """
+    options = env_options(cfg)
+    if "stagger_starts" in cfg.env:
+        options["stagger_starts"] = bool(cfg.env.stagger_starts)
+    return options
+
+
 def logger_options(cfg: DictConfig) -> dict:
     """The :class:`~torchrl_mirror.training.Tracker` keywords of ``cfg.logger``: the
     backend, the wandb / trackio project, wandb's offline mode, and the whole resolved
