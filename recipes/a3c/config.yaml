@@ -24,6 +24,9 @@ env:
                              # (1 as in the paper: ~4× fewer frames/s on CartPole)
   grayscale: emulator        # ALE ids: emulator (ALE renders grayscale) | transform
                              # (RGB frames → TorchRL GrayScale); torchrl_mirror/envs/atari.py
+  stagger_starts: false      # cut each training copy's first episode at a random length
+                             # in the time limit (fixed-length episodes: Pendulum);
+                             # torchrl_mirror/envs/staggered_start.py
 
 collector:
   t_max: 5                   # rollout length per update (the paper's t_max)

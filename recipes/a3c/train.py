@@ -72,6 +72,7 @@ from torchrl_mirror.training import (
     make_ray_collector,
     parameter_checksum,
     save_checkpoint,
+    training_env_options,
 )
 
 VARIANTS = {"a3c": "a3c", "dual_averaging": "fix"}  # recipe name → DualAveraging mode
@@ -221,7 +222,7 @@ def worker(rank, control, cfg_dict, actor, critic, actor_optim, critic_optim,
     torch.set_num_threads(1)
     seed = cfg.seed * 1000 + rank + 1 + counters.total_frames()  # a resume does not replay
     torch.manual_seed(seed)
-    env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed, **env_options(cfg))
+    env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed, **training_env_options(cfg))
     learner = Learner(cfg, actor, critic, actor_optim, critic_optim,
                       progress=lambda: counters.total_frames() / cfg.collector.total_frames)
     collector = Collector(env, actor, frames_per_batch=cfg.collector.t_max * cfg.env.num_envs,
@@ -376,7 +377,8 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
     feeding one learner, which pushes its weights back after every update. A failing
     collector or Ctrl-C ends the run with a checkpoint, as with the Hogwild workers."""
     collector = make_ray_collector(
-        partial(make_env, cfg.env.id, cfg.env.num_envs, **env_options(cfg)), actor,
+        partial(make_env, cfg.env.id, cfg.env.num_envs, **training_env_options(cfg)),
+        actor,
         num_collectors=cfg.workers, sync=False,
         frames_per_batch=cfg.collector.t_max * cfg.env.num_envs,
         total_frames=cfg.collector.total_frames - start_frames,

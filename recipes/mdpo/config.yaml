@@ -15,6 +15,9 @@ env:
   id: CartPole-v1            # any gymnasium id
   num_envs: 32               # copies stepped together in one SyncVectorEnv
   normalize: none            # none | bounds: the observation's bounded coordinates onto [-1, 1]
+  stagger_starts: false      # cut each training copy's first episode at a random length
+                             # in the time limit (fixed-length episodes: Pendulum);
+                             # torchrl_mirror/envs/staggered_start.py
 
 collector:
   frames_per_batch: 2048     # frames per MDPO iteration, all copies together (64 each)

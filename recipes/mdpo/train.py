@@ -61,6 +61,7 @@ from torchrl_mirror.training import (
     runtime_state,
     save_checkpoint,
     saved_runtime,
+    training_env_options,
 )
 
 
@@ -93,7 +94,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
 
     # 1. environments: training copies, and separate evaluation copies seeded seed + 10000
     env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device,
-                   **env_options(cfg))
+                   **training_env_options(cfg))
     obs_dim = env.observation_spec["observation"].shape[-1]
 
     # 2. policy and value networks

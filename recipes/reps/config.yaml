@@ -17,6 +17,9 @@ env:
   num_envs: 8                # copies stepped together in one SyncVectorEnv
   grayscale: emulator        # ALE ids: emulator (ALE renders grayscale) | transform
                              # (RGB frames → TorchRL GrayScale); torchrl_mirror/envs/atari.py
+  stagger_starts: false      # cut each training copy's first episode at a random length
+                             # in the time limit (fixed-length episodes: Pendulum);
+                             # torchrl_mirror/envs/staggered_start.py
 
 collector:
   frames_per_batch: 4096     # N, the samples of q in each dual

@@ -65,6 +65,7 @@ from torchrl_mirror.training import (
     runtime_state,
     save_checkpoint,
     saved_runtime,
+    training_env_options,
 )
 
 VALUE_KINDS = ("polynomial", "fourier", "mlp", "tabular")
@@ -131,7 +132,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
 
     # 1. environments (finite MDPs are evaluated exactly, gym envs on seeded copies)
     env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device,
-                   **env_options(cfg))
+                   **training_env_options(cfg))
     obs_dim = env.observation_spec["observation"].shape[-1]
     mdp = env.base_env.mdp if is_finite(cfg.env.id) else None
 
