@@ -3,10 +3,10 @@
     bash .ci/venv python benchmarks/collection_ceiling.py            # CartPole-v1, Breakout
     bash .ci/venv python benchmarks/collection_ceiling.py --quick    # fewer frames, 1 repeat
 
-For each case, with the TRPO recipe's own settings (``recipes/trpo/config.yaml`` and
-``config_fast.yaml`` for CartPole-v1, ``config_atari.yaml`` for ALE/Breakout-v5:
-``env.num_envs`` copies, ``collector.frames_per_batch``, the policy of ``model``), one
-torch thread:
+For each case, with the TRPO recipe's own settings (``config_sample_efficient.yaml``, 8
+copies, and ``config_fast.yaml``, 128, the default, for CartPole-v1;
+``config_atari.yaml`` for ALE/Breakout-v5: ``env.num_envs`` copies,
+``collector.frames_per_batch``, the policy of ``model``), one torch thread:
 
 - raw: a gymnasium ``SyncVectorEnv`` of ``num_envs`` copies stepped with random actions
   (Breakout: v5's frame skip 4 and sticky actions, and the same ALE frames the pipeline

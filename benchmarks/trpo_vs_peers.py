@@ -45,7 +45,8 @@ def run_ours(seed: int, frames: int, work: Path) -> dict:
     run_dir = work / f"ours_seed{seed}"
     subprocess.run(
         [sys.executable, str(ROOT / "recipes" / "trpo" / "train.py"),
-         f"hydra.run.dir={run_dir}", f"seed={seed}", f"collector.total_frames={frames}",
+         f"hydra.run.dir={run_dir}", "preset=sample_efficient",  # the 8 envs it measured
+         f"seed={seed}", f"collector.total_frames={frames}",
          f"eval.interval_frames={EVAL_INTERVAL}", f"eval.episodes={EVAL_EPISODES}",
          "threads=1", "logger.backend=none", "checkpoint.interval=0"],
         check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT,

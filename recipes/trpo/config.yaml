@@ -14,7 +14,10 @@ device: auto                 # auto (CUDA when present, else CPU) | cpu | cuda
 threads: 1                   # torch CPU threads
 
 env:
-  id: CartPole-v1            # any gymnasium id; ALE/... ids get the report's pixel pipeline
+  id: CartPole-v1            # any gymnasium id; ALE/... ids get the report's pixel pipeline.
+                             # env.id=X alone keeps the cartpole group's settings (128
+                             # copies, tuned for CartPole): prefer env=<group>, or add
+                             # preset=sample_efficient for config.yaml's base values
   num_envs: 8                # copies stepped together in one SyncVectorEnv (the base value;
                              # env/cartpole.yaml, the default, sets 128)
   grayscale: emulator        # ALE ids: emulator (ALE renders grayscale) | transform

@@ -310,3 +310,33 @@ def test_vine_on_breakout_takes_a_step_with_the_reports_policy(tmp_path):
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["algorithm"] == "trpo (forward KL, vine)"
     assert summary["frames"] == 2 * (2 + 4 * 3)  # trunk + every action's branch
+
+
+@pytest.mark.parametrize("overrides,message", [
+    (("env.id=finite/RiverSwim-6", "env.num_envs=8", "collector.frames_per_batch=1024"),
+     "env.stagger_starts: 'finite/RiverSwim-6' is a continuing finite MDP, with no "
+     "episodes to stagger"),
+    (("env=breakout",), "env.stagger_starts: 'ALE/Breakout-v5' has no time limit to "
+                        "stagger by"),
+])
+def test_staggered_starts_on_an_env_without_episodes_of_fixed_length_is_one_line(
+        overrides, message):
+    assert check_config_error("trpo", *overrides, "env.stagger_starts=true") == message
+
+
+def test_a_resume_that_changes_the_envs_layout_names_the_override(tmp_path):
+    code, err = run_in_process("trpo", tmp_path / "a", *SMALL, "collector.total_frames=1024",
+                               "eval.interval_frames=1024")
+    assert code == 0, err[-2000:]
+    ckpt = tmp_path / "a" / "checkpoints"
+    for override, message in [
+        ("env.stagger_starts=true", "checkpoint.resume: the checkpoint was trained with "
+         "env.stagger_starts=false, this run has env.stagger_starts=true (add "
+         "env.stagger_starts=false)"),
+        ("env.num_envs=16", "checkpoint.resume: the checkpoint's envs ran 8 copies, this run "
+         "has env.num_envs=16 (add env.num_envs=8)"),
+    ]:
+        code, err = run_in_process("trpo", tmp_path / "b", *SMALL, override,
+                                   "collector.total_frames=2048", f"checkpoint.resume={ckpt}")
+        assert code != 0 and err.strip().splitlines()[-1] == f"error: {message}"
+        assert not (tmp_path / "b").exists()  # nothing half-written

@@ -50,9 +50,10 @@ from torchrl_mirror.envs.atari import (
 from torchrl_mirror.envs.finite_ids import is_finite, parse_finite_id
 from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
 from torchrl_mirror.envs.minatar import is_minatar, minatar_transforms, register_minatar
-from torchrl_mirror.envs.staggered_start import StaggeredStart, first_lengths
+from torchrl_mirror.envs.staggered_start import StaggeredStart, time_limit
 
-__all__ = ["make_env", "is_atari", "check_env_id", "NORMALIZE_MODES", "bounds_normalization"]
+__all__ = ["make_env", "is_atari", "check_env_id", "check_staggerable", "NORMALIZE_MODES",
+           "bounds_normalization"]
 
 NORMALIZE_MODES = ("none", "bounds")
 """``make_env``'s ``normalize=``: ``"none"`` (the observations as the env gives them) or
@@ -83,7 +84,20 @@ def check_env_id(env_id: str) -> None:
         raise ValueError(f"env.id: unknown gymnasium environment {env_id!r}{hint}")
 
 
-def _single(env_id: str, atari_kwargs: dict, first_length: int | None = None):
+def check_staggerable(env_id: str, backend: str = "gymnasium") -> None:
+    """Raise ``ValueError`` naming ``env.stagger_starts`` unless ``env_id`` is a gymnasium id
+    with a time limit stepped in a ``SyncVectorEnv`` (not a finite MDP, which is
+    continuing, nor ``backend="ale_vector"``)."""
+    if is_finite(env_id):
+        raise ValueError(f"env.stagger_starts: {env_id!r} is a continuing finite MDP, with no "
+                         "episodes to stagger")
+    if backend == "ale_vector":
+        raise ValueError("env.stagger_starts: env.backend=ale_vector steps its copies in C++; "
+                         "staggering needs env.backend=gymnasium")
+    time_limit(env_id)
+
+
+def _single(env_id: str, atari_kwargs: dict, stagger: bool = False):
     def build():
         if is_atari(env_id):
             import ale_py
@@ -92,7 +106,7 @@ def _single(env_id: str, atari_kwargs: dict, first_length: int | None = None):
             env = gym.make(env_id, **atari_kwargs)
         else:
             env = gym.make(env_id)  # MinAtar ids: registered by check_env_id
-        return env if first_length is None else StaggeredStart(env, first_length)
+        return StaggeredStart(env) if stagger else env
 
     return build
 
@@ -150,7 +164,7 @@ def make_env(
     the observation's
     bounded coordinates onto [-1, 1] (:func:`bounds_normalization`). ``stagger_starts``
     cuts each copy's first episode at a random length within the id's time limit
-    (:mod:`torchrl_mirror.envs.staggered_start`), for training envs of fixed-length
+    (:class:`~torchrl_mirror.envs.StaggeredStart`), for training envs of fixed-length
     episodes; evaluation envs should not set it.
     """
     if normalize not in NORMALIZE_MODES:
@@ -162,9 +176,8 @@ def make_env(
     check_grayscale(grayscale)
     if backend not in ATARI_BACKENDS:
         raise ValueError(f"env.backend must be one of {list(ATARI_BACKENDS)}, got {backend!r}")
-    if stagger_starts and (backend == "ale_vector" or is_finite(env_id)):
-        raise ValueError("env.stagger_starts serves gymnasium ids stepped in a SyncVectorEnv, "
-                         f"not {env_id!r} with env.backend={backend!r}")
+    if stagger_starts:
+        check_staggerable(env_id, backend)
     if backend == "ale_vector":
         if not is_atari(env_id):
             raise ValueError(f"env.backend=ale_vector serves ALE ids (ALE/...), got {env_id!r}")
@@ -183,9 +196,7 @@ def make_env(
                            device=device)
         return TransformedEnv(env, Compose(RewardSum()))
     atari_kwargs = atari_make_kwargs(frame_skip, repeat_action_probability, grayscale)
-    lengths = (first_lengths(env_id, num_envs, seed) if stagger_starts
-               else [None] * num_envs)
-    vector = SyncVectorEnv([_single(env_id, atari_kwargs, n) for n in lengths],
+    vector = SyncVectorEnv([_single(env_id, atari_kwargs, stagger_starts)] * num_envs,
                            autoreset_mode=AutoresetMode.DISABLED)
     env = GymWrapper(vector, device=device)
     transforms = []

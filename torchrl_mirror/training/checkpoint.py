@@ -53,8 +53,9 @@ def load_checkpoint(path: str | Path, setting: str = "checkpoint.resume") -> dic
 
 
 def check_same_env(state: dict, cfg, setting: str = "checkpoint.resume") -> None:
-    """Refuse to resume a checkpoint trained on another ``env.id``, or on Atari frames
-    built another way (``env.grayscale``; checkpoints from before that setting were
+    """Refuse to resume a checkpoint trained on another ``env.id``, with staggered starts
+    on one side only (``env.stagger_starts``: the saved envs' layers differ), or on Atari
+    frames built another way (``env.grayscale``; checkpoints from before that setting were
     trained on RGB frames through TorchRL's GrayScale, i.e. ``transform``)."""
     from torchrl_mirror.envs import is_atari
     from torchrl_mirror.training.cli import ConfigError
@@ -63,6 +64,18 @@ def check_same_env(state: dict, cfg, setting: str = "checkpoint.resume") -> None
     if "id" in saved and saved["id"] != cfg.env.id:
         raise ConfigError(f"{setting}: the checkpoint was trained on env.id={saved['id']}, "
                           f"this run has env.id={cfg.env.id}")
+    collected = (state.get("runtime") or {}).get("collector") is not None  # exact resume
+    if collected and "num_envs" in saved and saved["num_envs"] != cfg.env.num_envs:
+        raise ConfigError(f"{setting}: the checkpoint's envs ran {saved['num_envs']} copies, "
+                          f"this run has env.num_envs={cfg.env.num_envs} (add "
+                          f"env.num_envs={saved['num_envs']})")
+    if collected and "stagger_starts" in cfg.env:
+        was, now = bool(saved.get("stagger_starts", False)), bool(cfg.env.stagger_starts)
+        if was != now:  # the saved env has (or lacks) a wrapper layer per copy
+            raise ConfigError(f"{setting}: the checkpoint was trained with "
+                              f"env.stagger_starts={str(was).lower()}, this run has "
+                              f"env.stagger_starts={str(now).lower()} (add "
+                              f"env.stagger_starts={str(was).lower()})")
     if is_atari(cfg.env.id):
         was, now = saved.get("grayscale", "transform"), cfg.env.grayscale
         if was != now:

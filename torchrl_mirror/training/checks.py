@@ -15,7 +15,8 @@ from torchrl_mirror.training.cli import ConfigError, check
 from torchrl_mirror.training.evaluation import EVAL_POLICIES
 from torchrl_mirror.training.tracker import LOGGER_BACKENDS, LOGGER_PACKAGES
 
-__all__ = ["check_common", "env_options", "resolve_device", "configured_actor"]
+__all__ = ["check_common", "env_options", "resolve_device", "configured_actor",
+           "training_env_options"]
 
 
 def resolve_device(name: str) -> torch.device:
@@ -58,6 +59,13 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
                   "ale_vector renders grayscale in the emulator: set env.grayscale=emulator")
         try:
             emulator_threads(cfg.env.get("emulator_threads", 0), cfg.env.num_envs)
+        except ValueError as err:
+            raise ConfigError(str(err)) from None
+    if cfg.env.get("stagger_starts", False):
+        from torchrl_mirror.envs.gym import check_staggerable
+
+        try:
+            check_staggerable(cfg.env.id, cfg.env.get("backend", "gymnasium"))
         except ValueError as err:
             raise ConfigError(str(err)) from None
     if batch_key is not None:

@@ -6,7 +6,8 @@ env:
   num_envs: 64                # 32 steps per copy and batch; tuned on seeds 0-4, 100k frames
                               # (2026-12-17, benchmarks/results/pendulum_stagger_tuning):
                               # 5 of 5 stable at -200 from a median 61,440 frames at 1.7x
-                              # the frames/s of 8 copies. Without stagger_starts 32 copies
+                              # the frames/s of 8 staggered copies (the same median).
+                              # Without stagger_starts 32 copies
                               # were stable on none of seeds 0-2
   stagger_starts: true        # Pendulum's episodes all last 200 steps: copies that reset
                               # together stay in phase, and a batch of 32 steps per copy
