@@ -7,6 +7,10 @@
 env:
   id: Acrobot-v1
   num_envs: 64
+  stagger_starts: true         # early on every episode runs to the 500-step limit, so the
+                               # copies would stay in phase: seeds 0-4 with it, stable at
+                               # -100 on 5 of 5 from a median 55,296 frames (2026-12-18,
+                               # benchmarks/results/trpo_stagger_tuning; 65,536 without)
 
 collector:
   frames_per_batch: 2048

@@ -3,12 +3,12 @@
 # Same fields as config.yaml; only the differences are listed here.
 env:
   id: Pendulum-v1
-  num_envs: 64                # 32 steps per copy and batch; tuned on seeds 0-4, 100k frames
-                              # (2026-12-17, benchmarks/results/pendulum_stagger_tuning):
-                              # 5 of 5 stable at -200 from a median 61,440 frames at 1.7x
-                              # the frames/s of 8 staggered copies (the same median).
-                              # Without stagger_starts 32 copies
-                              # were stable on none of seeds 0-2
+  num_envs: 128               # 16 steps per copy and batch; tuned on seeds 0-4, 100k frames
+                              # (2026-12-18, benchmarks/results/trpo_stagger_tuning): 5 of 5
+                              # stable at -200 from a median 61,440 frames, 1.08x the
+                              # frames/s of 64 staggered copies (4 of 5). Without
+                              # stagger_starts 32 copies were stable on none of seeds 0-2
+                              # (benchmarks/results/pendulum_stagger_tuning)
   stagger_starts: true        # Pendulum's episodes all last 200 steps: copies that reset
                               # together stay in phase, and a batch of 32 steps per copy
                               # would hold one slice of the episode (envs/staggered_start.py)
