@@ -15,7 +15,8 @@ from recipe_cli import ROOT, assert_one_line_error, compose, run_in_process
 from torchrl_mirror.training import ConfigError, check_types
 
 TRPO = ROOT / "recipes" / "trpo" / "train.py"
-TINY = ["collector.total_frames=1024", "eval.episodes=2", "logger.backend=none"]
+TINY = ["preset=sample_efficient", "collector.total_frames=1024", "eval.episodes=2",
+        "logger.backend=none"]  # 8 envs: the default's 4,096-frame batches exceed 1,024
 
 
 def _hydra(*args: str, cwd: Path) -> subprocess.CompletedProcess:
