@@ -80,7 +80,8 @@ OURS = {  # adding a recipe is one entry
     "trpo-8envs": Recipe("torchrl_mirror TRPO, config_sample_efficient (8 envs)",
                          "recipes/trpo/train.py",
                          {"CartPole-v1": ("config_sample_efficient", ())}),
-    "reps": Recipe("torchrl_mirror REPS", "recipes/reps/train.py", CLASSIC),
+    "reps": Recipe("torchrl_mirror REPS", "recipes/reps/train.py",
+                   {**CLASSIC, "Acrobot-v1": ("config_acrobot", ())}),  # advantage form
     "mdpo": Recipe("torchrl_mirror MDPO (reverse KL)", "recipes/mdpo/train.py", MDPO),
     "mdpo-forward": Recipe("torchrl_mirror MDPO (forward KL)", "recipes/mdpo/train.py",
                            {env: (name, ("loss.kl_direction=forward",))
