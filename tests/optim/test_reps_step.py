@@ -16,6 +16,7 @@ from torchrl_mirror.exact import FiniteMDP, mirror_descent_step
 from torchrl_mirror.objectives import (
     IdentityFeatures,
     PolynomialFeatures,
+    RandomFourierFeatures,
     REPSDualLoss,
     SurrogateLoss,
     linear_value_network,
@@ -171,3 +172,69 @@ def test_advantage_form_takes_no_value_network_and_needs_the_advantage():
         loss.bellman_error(TensorDict({"observation": torch.zeros(2, 5)}, [2]))
     with pytest.raises(ValueError, match="non-finite advantages"):
         loss.bellman_error(TensorDict({"advantage": torch.tensor([0.0, float("nan")])}, [2]))
+
+
+def _fourier_batch(n: int = 256, seed: int = 0) -> TensorDict:
+    g = torch.Generator().manual_seed(seed)
+    return TensorDict({
+        "observation": torch.randn(n, 3, generator=g),
+        "action": torch.randint(0, 2, (n,), generator=g),
+        "next": {"observation": torch.randn(n, 3, generator=g),
+                 "reward": torch.randn(n, 1, generator=g),
+                 "terminated": torch.rand(n, 1, generator=g) < 0.05},
+    }, [n])
+
+
+def _fourier_dual(seed: int = 0) -> REPSDualLoss:
+    torch.manual_seed(seed)
+    value = linear_value_network(RandomFourierFeatures(3, 32, seed=seed)).double()
+    with torch.no_grad():
+        value.module[1].weight.normal_()
+    return REPSDualLoss(value, epsilon=0.3)
+
+
+def test_cached_value_features_give_the_same_dual_and_gradient():
+    dual, batch = _fourier_dual(), _fourier_batch()
+    cached = batch.clone(False)
+    assert dual.cache_value_features(cached)
+    grads = []
+    for td in (batch, cached):
+        dual.zero_grad()
+        value = dual(td)["loss_reps_dual"]
+        value.backward()
+        grads.append((value.detach(), *[p.grad.clone() for p in dual.parameters()]))
+    for plain, fast in zip(*grads, strict=True):
+        torch.testing.assert_close(fast, plain, rtol=0, atol=1e-12)
+
+
+def test_the_reps_step_with_cached_features_equals_the_plain_step(monkeypatch):
+    """MirrorDescent(closed_form) caches φ(s), φ(s') per batch: the same policy, V and η_P
+    as evaluating φ at every L-BFGS call, and the caller's batch is left as it was."""
+    results = []
+    for cache in (False, True):
+        if not cache:
+            monkeypatch.setattr(REPSDualLoss, "cache_value_features", lambda self, td: False)
+        else:
+            monkeypatch.undo()
+        actor = tabular_actor(torch.zeros(3, 2))  # a linear softmax policy on the 3 inputs
+        dual = _fourier_dual()
+        md = MirrorDescent(SurrogateLoss(actor), mode="closed_form", dual=dual, fit_steps=20)
+        batch = _fourier_batch()
+        keys = set(batch.keys(True))
+        info = md.step(batch)
+        assert set(batch.keys(True)) == keys
+        results.append([info["dual"], dual.temperature.detach(),
+                        *[p.detach().clone() for p in dual.value_network.parameters()],
+                        *[p.detach().clone() for p in actor.parameters()]])
+    for plain, fast in zip(*results, strict=True):
+        torch.testing.assert_close(fast, plain, rtol=0, atol=1e-10)
+
+
+def test_a_value_network_with_trainable_features_is_not_cached():
+    from tensordict.nn import TensorDictModule
+
+    mlp = TensorDictModule(torch.nn.Sequential(torch.nn.Linear(3, 8), torch.nn.Linear(8, 1)),
+                           ["observation"], ["state_value"])
+    batch = _fourier_batch()
+    assert not REPSDualLoss(mlp).cache_value_features(batch)
+    assert "value_features" not in batch.keys(True)

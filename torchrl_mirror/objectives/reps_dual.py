@@ -107,6 +107,8 @@ class REPSDualLoss(KeyedLossModule):
                 :meth:`state_action_groups`).
             return_to_go: G_i, read at the root (``form="returns"``).
             advantage: Â_i, read at the root (``form="advantage"``).
+            value_features: φ(s) of a V linear in fixed features, if already computed
+                (see :meth:`cache_value_features`).
         """
 
         value: NestedKey = "state_value"
@@ -116,6 +118,7 @@ class REPSDualLoss(KeyedLossModule):
         state_action_group: NestedKey = "state_action_group"
         return_to_go: NestedKey = "return_to_go"
         advantage: NestedKey = "advantage"
+        value_features: NestedKey = "value_features"
 
     default_keys = _AcceptedKeys
     tensor_keys: _AcceptedKeys
@@ -179,7 +182,60 @@ class REPSDualLoss(KeyedLossModule):
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         self._set_in_keys()
 
+    def _fixed_features(self) -> tuple[torch.nn.Module, torch.nn.Module] | None:
+        """(φ, head) when V(s) = head(φ(o)) with φ free of trainable parameters (a
+        ``Sequential(features, head)`` on one input key, as
+        :func:`~torchrl_mirror.objectives.features.linear_value_network` builds), else
+        ``None``."""
+        net = self.value_network
+        module = getattr(net, "module", None)
+        if net is None or len(net.in_keys) != 1 or not isinstance(module, torch.nn.Sequential):
+            return None
+        if len(module) != 2 or any(p.requires_grad for p in module[0].parameters()):
+            return None
+        return module[0], module[1]
+
+    @torch.no_grad()
+    def cache_value_features(self, tensordict: TensorDictBase) -> bool:
+        """Write φ(s) (and φ(s') under ``"next"`` for ``form="bellman"``) into
+        ``tensordict`` under ``tensor_keys.value_features``, so that every later
+        evaluation of V on this batch is one product with the head's weights instead of
+        a pass through φ: a dual solve evaluates V hundreds of times on one batch. Returns
+        ``False`` (and writes nothing) unless V is linear in fixed features. The cache
+        belongs to this batch: φ must not change while it is used.
+
+        Example:
+            >>> import torch
+            >>> from tensordict import TensorDict
+            >>> from torchrl_mirror.objectives import RandomFourierFeatures, linear_value_network
+            >>> dual = REPSDualLoss(linear_value_network(RandomFourierFeatures(3, 8)))
+            >>> batch = TensorDict({"observation": torch.randn(4, 3)}, [4])
+            >>> dual.cache_value_features(batch), batch["value_features"].shape
+            (True, torch.Size([4, 8]))
+        """
+        split = self._fixed_features()
+        if split is None or self.form == "advantage":
+            return False
+        features = split[0]
+        key = self.value_network.in_keys[0]
+        dtype = next((p.dtype for p in self.value_network.parameters()), None)
+        nxt = tensordict.get("next", None)
+        targets = [tensordict] + ([nxt] if self.form == "bellman" and nxt is not None else [])
+        for td in targets:
+            observation = td.get(key, None)
+            if observation is None:
+                return False
+            if dtype is not None and observation.is_floating_point():
+                observation = observation.to(dtype)
+            td.set(self.tensor_keys.value_features, features(observation))
+        return True
+
     def _value(self, tensordict: TensorDictBase) -> torch.Tensor:
+        cached = tensordict.get(self.tensor_keys.value_features, None)
+        if cached is not None:
+            split = self._fixed_features()
+            if split is not None:
+                return split[1](cached).reshape(-1)
         inputs = tensordict.select(*self.value_network.in_keys, strict=False).copy()
         missing = [k for k in self.value_network.in_keys if k not in inputs.keys(True)]
         if missing:

@@ -111,11 +111,11 @@ class ClosedForm(PolicyUpdate):
         return PolicyLossModule.per_state(log_prob, batch)
 
     def _step(self, batch: TensorDictBase) -> TensorDict:
-        flat = batch.reshape(-1)
+        flat = batch.reshape(-1).clone(False)  # the caches below stay off the caller's batch
         if self.dual.next_value == "state_action_mean":  # the groups do not depend on V
-            flat = flat.clone(False)
             flat.set(self.dual.tensor_keys.state_action_group,
                      self.dual.state_action_groups(flat))
+        self.dual.cache_value_features(flat)  # φ(s), φ(s') once, not at every L-BFGS call
         solved = _solve_reps_dual(self.dual, flat, self.config)
         extras = solved["extras"]
         ess = extras.ess.item()
