@@ -61,7 +61,7 @@ from torchrl_mirror.models import make_actor
 from torchrl_mirror.training import env_options
 
 sys.path.insert(0, str(Path(__file__).parent))
-from protocol import bootstrap_ci, recorded_command  # noqa: E402
+from protocol import bootstrap_ci, recorded_command, write_result  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = [  # (env id, recipe config, overrides, target ratio)
@@ -306,13 +306,9 @@ def main(argv=None) -> list[dict]:
     command = recorded_command("collection_ceiling.py", sys.argv[1:] if argv is None else argv)
     for r in rows:
         r["command"], r["repeats"] = command, repeats
-    args.out.mkdir(parents=True, exist_ok=True)
     saved = args.out / "collection_ceiling.json"
     rows = merge(json.loads(saved.read_text()) if saved.exists() else [], rows)
-    saved.write_text(json.dumps(rows, indent=1) + "\n")
-    md = to_markdown(rows)
-    (args.out / "collection_ceiling.md").write_text(md)
-    print(md)
+    write_result(args.out, "collection_ceiling", rows, to_markdown(rows))
     return rows
 
 

@@ -21,7 +21,6 @@ Writes benchmarks/results/fisher_product_cost.{json,md} with the commit it ran o
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import time
@@ -39,7 +38,7 @@ from torchrl_mirror.objectives import ConditionalDivergenceLoss
 from torchrl_mirror.optim.fisher import flat_grad, kl_hessian_vector_product
 
 sys.path.insert(0, str(Path(__file__).parent))
-from protocol import recorded_command  # noqa: E402
+from protocol import recorded_command, write_result  # noqa: E402
 from run import git_commit, machine  # noqa: E402
 
 # (name, observation size, hidden layers, actions, rows the Fisher is averaged over)
@@ -189,11 +188,7 @@ def main(argv: list[str] | None = None) -> dict:
               "command": recorded_command("fisher_product_cost.py",
                                           sys.argv[1:] if argv is None else argv),
               "rows": rows}
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "fisher_product_cost.json").write_text(json.dumps(result, indent=1) + "\n")
-    md = to_markdown(result)
-    (args.out / "fisher_product_cost.md").write_text(md)
-    print(md)
+    write_result(args.out, "fisher_product_cost", result, to_markdown(result))
     return result
 
 

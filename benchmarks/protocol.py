@@ -15,7 +15,9 @@ Example:
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 THRESHOLDS = {"CartPole-v1": 475.0, "Acrobot-v1": -100.0, "Pendulum-v1": -200.0}
 EVAL_INTERVAL = 5_000
@@ -87,6 +89,27 @@ def recorded_command(script: str, argv: Sequence[str]) -> str:
     shown = [a for i, a in enumerate(argv)
              if not (a == "--out" or a.startswith("--out=") or (i and argv[i - 1] == "--out"))]
     return " ".join([f"bash .ci/venv python benchmarks/{script}", *shown])
+
+
+def write_result(out: Path, name: str, result, markdown: str) -> str:
+    """Write ``out/<name>.json`` (``result``, indented) and ``out/<name>.md``
+    (``markdown``), print the markdown and return it: the two files every timing script
+    leaves in benchmarks/results/.
+
+    Example:
+        >>> import tempfile
+        >>> folder = Path(tempfile.mkdtemp())
+        >>> _ = write_result(folder, "x", {"a": 1}, "| a |")
+        | a |
+        >>> sorted(p.name for p in folder.iterdir())
+        ['x.json', 'x.md']
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps(result, indent=1) + "\n")
+    (out / f"{name}.md").write_text(markdown)
+    print(markdown)
+    return markdown
 
 
 def missing_as(values: Sequence[float | None], budget: float) -> list[float]:

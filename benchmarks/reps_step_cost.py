@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import statistics
 import sys
 import time
@@ -32,7 +31,7 @@ from tensordict import TensorDict
 from torchrl.data import OneHot
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from protocol import recorded_command  # noqa: E402
+from protocol import recorded_command, write_result  # noqa: E402
 from run import git_commit, machine  # noqa: E402
 
 from torchrl_mirror.models import make_actor  # noqa: E402
@@ -116,11 +115,7 @@ def main(argv: list[str] | None = None) -> dict:
                                           sys.argv[1:] if argv is None else argv),
               "seconds": times, "median_s": median,
               "speedup": median["plain"] / median["cached"], "max_parameter_gap": gap}
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "reps_step_cost.json").write_text(json.dumps(result, indent=1) + "\n")
-    md = to_markdown(result)
-    (args.out / "reps_step_cost.md").write_text(md)
-    print(md)
+    write_result(args.out, "reps_step_cost", result, to_markdown(result))
     return result
 
 
