@@ -238,3 +238,10 @@ def test_a_value_network_with_trainable_features_is_not_cached():
     batch = _fourier_batch()
     assert not REPSDualLoss(mlp).cache_value_features(batch)
     assert "value_features" not in batch.keys(True)
+
+
+def test_a_batch_without_next_observations_gets_no_half_written_cache():
+    batch = _fourier_batch()
+    del batch["next", "observation"]
+    assert not _fourier_dual().cache_value_features(batch)
+    assert "value_features" not in batch.keys(True)

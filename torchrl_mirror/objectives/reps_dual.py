@@ -216,19 +216,21 @@ class REPSDualLoss(KeyedLossModule):
         split = self._fixed_features()
         if split is None or self.form == "advantage":
             return False
-        features = split[0]
-        key = self.value_network.in_keys[0]
-        dtype = next((p.dtype for p in self.value_network.parameters()), None)
+        features, key, dtype = split[0], self.value_network.in_keys[0], self._value_dtype()
         nxt = tensordict.get("next", None)
         targets = [tensordict] + ([nxt] if self.form == "bellman" and nxt is not None else [])
-        for td in targets:
-            observation = td.get(key, None)
-            if observation is None:
-                return False
+        observations = [td.get(key, None) for td in targets]
+        if any(o is None for o in observations):
+            return False  # before any write: no half-filled cache
+        for td, observation in zip(targets, observations, strict=True):
             if dtype is not None and observation.is_floating_point():
                 observation = observation.to(dtype)
             td.set(self.tensor_keys.value_features, features(observation))
         return True
+
+    def _value_dtype(self) -> torch.dtype | None:
+        """V's parameter dtype (a float64 V for precise duals reads float32 inputs)."""
+        return next((p.dtype for p in self.value_network.parameters()), None)
 
     def _value(self, tensordict: TensorDictBase) -> torch.Tensor:
         cached = tensordict.get(self.tensor_keys.value_features, None)
@@ -240,7 +242,7 @@ class REPSDualLoss(KeyedLossModule):
         missing = [k for k in self.value_network.in_keys if k not in inputs.keys(True)]
         if missing:
             raise KeyError(f"REPSDualLoss: the batch has no value input {missing[0]!r}")
-        dtype = next((p.dtype for p in self.value_network.parameters()), None)
+        dtype = self._value_dtype()
         if dtype is not None:  # a float64 V (precise duals) reads float32 observations
             inputs = inputs.apply(lambda t: t.to(dtype) if t.is_floating_point() else t)
         return self.value_network(inputs).get(self.tensor_keys.value).reshape(-1)
