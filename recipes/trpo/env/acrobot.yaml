@@ -1,16 +1,16 @@
 # @package _global_
-# TRPO on Acrobot-v1 for throughput: 64 copies stepped together, 2,048 frames per
-# iteration (32 steps per copy), the critic in 5 passes of 256-row minibatches at 3e-3.
-# Tuned on seeds 0-4 (100k frames, two runs at a time): every seed stable at -100, from a
-# median 65,536 frames (8 copies, config.yaml's base settings, now preset=sample_efficient:
-# 70,656, 4 of 5 seeds, in the 2026-12-13 suite). Only the differences from config.yaml.
+# TRPO on Acrobot-v1: 32 copies stepped together, 2,048 frames per iteration (64 steps
+# per copy), staggered first episodes, the critic in 5 passes of 256-row minibatches at
+# 3e-3. Tuned on seeds 0-4 and 10-14 (100k frames; never the held-out 5-9):
+# benchmarks/results/trpo_acrobot_envs_tuning/table.md. 32 copies: stable at -100 on 10 of
+# 10 from a median 50,176 frames; 64 copies (the setting before 2026-12-18): 9 of 10 from
+# 68,608, at 1.2x the frames/s. Only the differences from config.yaml.
 env:
   id: Acrobot-v1
-  num_envs: 64
+  num_envs: 32
   stagger_starts: true         # early on every episode runs to the 500-step limit, so the
-                               # copies would stay in phase: seeds 0-4 with it, stable at
-                               # -100 on 5 of 5 from a median 55,296 frames (2026-12-18,
-                               # benchmarks/results/trpo_stagger_tuning; 65,536 without)
+                               # copies would stay in phase (benchmarks/results/
+                               # trpo_stagger_tuning: 5 of 5 with it, seeds 0-4)
 
 collector:
   frames_per_batch: 2048

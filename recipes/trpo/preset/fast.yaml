@@ -4,7 +4,7 @@
 # faster critic fit. On CartPole-v1, 3.4x the frames/s of preset=sample_efficient paired
 # per seed (seeds 0-4, 2026-12-13 suite, benchmarks/results/suite), for about 2.7x the
 # frames to a stable 475 (docs/trpo.md, "Throughput"). On Acrobot-v1 these settings fail
-# on some seeds; config_acrobot (64 copies, critic 5 x 256) is tuned for it.
+# on some seeds; config_acrobot (32 copies, critic 5 x 256) is tuned for it.
 env:
   num_envs: 128
 
