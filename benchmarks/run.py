@@ -87,7 +87,8 @@ OURS = {  # adding a recipe is one entry
                            {env: (name, ("loss.kl_direction=forward",))
                             for env, (name, _) in MDPO.items()}),
     "a3c": Recipe("torchrl_mirror A3C (2 Hogwild workers)", "recipes/a3c/train.py",
-                  {**CLASSIC, "Pendulum-v1": ("config", ("env.id=Pendulum-v1",))},
+                  {**CLASSIC, "Acrobot-v1": ("config", ("env=acrobot",)),
+                   "Pendulum-v1": ("config", ("env.id=Pendulum-v1",))},
                   common=("eval.interval_frames={interval}", "eval.episodes={episodes}",
                           "threads=1", "logger.backend=none", "checkpoint.interval_frames=0")),
 }

@@ -4,7 +4,7 @@
 
 defaults:
   - _self_
-  - env: cartpole   # env=breakout|cartpole|garnet
+  - env: cartpole   # env=acrobot|breakout|cartpole|garnet
   - override hydra/launcher: joblib_one_job  # --multirun: joblib, one job at a time (a
                                             # job spawns its workers); or hydra/launcher=ray
 
@@ -20,8 +20,11 @@ variant: a3c                 # a3c: one step per rollout on surrogate + β H, β
 
 env:
   id: CartPole-v1
-  num_envs: 4                # environments per worker, stepped as one batch
-                             # (1 as in the paper: ~4× fewer frames/s on CartPole)
+  num_envs: 16               # environments per worker, stepped as one batch (1 as in the
+                             # paper; benchmarks/results/a3c_reward_scale_tuning)
+  reward_scale: 0.1          # the learner reads 0.1·r (TorchRL's RewardScaling; training
+                             # envs only, returns are reported unscaled): the critic's
+                             # targets O(1) instead of O(100); 1.0 turns it off
   grayscale: emulator        # ALE ids: emulator (ALE renders grayscale) | transform
                              # (RGB frames → TorchRL GrayScale); torchrl_mirror/envs/atari.py
   stagger_starts: false      # cut each training copy's first episode at a random length
@@ -52,8 +55,8 @@ dual_averaging:              # variant=dual_averaging
 
 optim:
   name: rmsprop              # rmsprop (shared statistics, as in A3C) | adam
-  lr: 0.0007
-  critic_lr: 0.0007
+  lr: 0.002                  # (sb3 A2C's default is 7e-4; 2e-3 is tuned here for
+  critic_lr: 0.002           #  16 envs per worker, seeds 0-4)
   lr_schedule: linear        # linear: both rates annealed to 0 over collector.total_frames
                              # (all workers' frames; the A3C paper's schedule) | constant
   eps: 0.00001

@@ -272,3 +272,9 @@ def test_a3c_jobs_run_on_the_ray_launcher(tmp_path):
     assert all(s["frames"] >= 1000 and s["workers"] == 1 for s in summaries)
     assert summaries[0]["eval_curve"] != summaries[1]["eval_curve"]
 
+
+
+@pytest.mark.parametrize("bad", ["0", "-1", "nan", "inf", "true"])
+def test_a_reward_scale_that_is_not_a_finite_positive_number_is_one_line(bad):
+    assert check_config_error("a3c", f"env.reward_scale={bad}").startswith(
+        "env.reward_scale: must be a finite number > 0, got ")

@@ -26,6 +26,8 @@ Example:
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import torch
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
@@ -35,6 +37,7 @@ from torchrl.envs import (
     EnvBase,
     GymWrapper,
     ObservationNorm,
+    RewardScaling,
     RewardSum,
     TransformedEnv,
 )
@@ -135,6 +138,14 @@ def bounds_normalization(env: EnvBase) -> ObservationNorm:
                            standard_normal=True)
 
 
+def _scale_rewards(env: TransformedEnv, reward_scale: float) -> TransformedEnv:
+    """``env`` with TorchRL's ``RewardScaling(0, reward_scale)`` appended (after its
+    ``RewardSum``, which keeps summing the unscaled reward); ``env`` itself at 1."""
+    if reward_scale != 1.0:
+        env.append_transform(RewardScaling(loc=0.0, scale=reward_scale))
+    return env
+
+
 def make_env(
     env_id: str,
     num_envs: int = 1,
@@ -148,6 +159,7 @@ def make_env(
     backend: str = "gymnasium",
     emulator_threads: int = 0,
     stagger_starts: bool = False,
+    reward_scale: float = 1.0,
 ) -> EnvBase:
     """A batched TorchRL env over ``num_envs`` copies of ``env_id``.
 
@@ -165,7 +177,9 @@ def make_env(
     bounded coordinates onto [-1, 1] (:func:`bounds_normalization`). ``stagger_starts``
     cuts each copy's first episode at a random length within the id's time limit
     (:class:`~torchrl_mirror.envs.StaggeredStart`), for training envs of fixed-length
-    episodes; evaluation envs should not set it.
+    episodes; evaluation envs should not set it. ``reward_scale`` multiplies the reward
+    the learner reads (TorchRL's ``RewardScaling``, r ← c·r) after ``RewardSum``, so
+    ``"episode_reward"`` stays the env's own return; training envs only.
     """
     if normalize not in NORMALIZE_MODES:
         raise ValueError(f"env.normalize must be one of {list(NORMALIZE_MODES)}, "
@@ -174,6 +188,8 @@ def make_env(
     if num_envs < 1:
         raise ValueError(f"env.num_envs must be ≥ 1, got {num_envs}")
     check_grayscale(grayscale)
+    if not (math.isfinite(reward_scale) and reward_scale > 0):
+        raise ValueError(f"env.reward_scale must be a finite number > 0, got {reward_scale}")
     if backend not in ATARI_BACKENDS:
         raise ValueError(f"env.backend must be one of {list(ATARI_BACKENDS)}, got {backend!r}")
     if stagger_starts:
@@ -190,11 +206,11 @@ def make_env(
                                   image_size=image_size, threads=emulator_threads)
         if normalize == "bounds":
             env.insert_transform(len(env.transform) - 1, bounds_normalization(env))
-        return env
+        return _scale_rewards(env, reward_scale)
     if is_finite(env_id):  # a known finite MDP: continuing, exact ρ(π) available
         env = FiniteMDPEnv(parse_finite_id(env_id), batch_size=[num_envs], seed=seed,
                            device=device)
-        return TransformedEnv(env, Compose(RewardSum()))
+        return _scale_rewards(TransformedEnv(env, Compose(RewardSum())), reward_scale)
     atari_kwargs = atari_make_kwargs(frame_skip, repeat_action_probability, grayscale)
     vector = SyncVectorEnv([_single(env_id, atari_kwargs, stagger_starts)] * num_envs,
                            autoreset_mode=AutoresetMode.DISABLED)
@@ -212,4 +228,4 @@ def make_env(
         env.insert_transform(len(env.transform) - 1, bounds_normalization(env))
     if seed is not None:
         env.set_seed(seed)
-    return env
+    return _scale_rewards(env, reward_scale)

@@ -4,6 +4,7 @@ evaluation, logger, checkpoints. Each failure names its setting (see
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import torch
@@ -68,6 +69,11 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
             check_staggerable(cfg.env.id, cfg.env.get("backend", "gymnasium"))
         except ValueError as err:
             raise ConfigError(str(err)) from None
+    if "reward_scale" in cfg.env:
+        scale = cfg.env.reward_scale
+        check(isinstance(scale, (int, float)) and not isinstance(scale, bool)
+              and math.isfinite(scale) and scale > 0, "env.reward_scale",
+              f"must be a finite number > 0, got {scale!r}")
     if batch_key is not None:
         fpb = cfg.collector.frames_per_batch
         check(isinstance(fpb, int) and fpb >= cfg.env.num_envs and fpb % cfg.env.num_envs == 0,
@@ -113,7 +119,8 @@ def env_options(cfg: DictConfig) -> dict:
 
 def training_env_options(cfg: DictConfig) -> dict:
     """:func:`env_options` and, for the training envs only, ``stagger_starts=`` from
-    ``env.stagger_starts`` where the recipe has it (evaluation episodes start whole).
+    ``env.stagger_starts`` and ``reward_scale=`` from ``env.reward_scale`` where the recipe
+    has them (evaluation episodes start whole and report the env's own return).
 
     Example:
         >>> from omegaconf import OmegaConf
@@ -124,6 +131,8 @@ def training_env_options(cfg: DictConfig) -> dict:
     options = env_options(cfg)
     if "stagger_starts" in cfg.env:
         options["stagger_starts"] = bool(cfg.env.stagger_starts)
+    if "reward_scale" in cfg.env:
+        options["reward_scale"] = float(cfg.env.reward_scale)
     return options
 
 

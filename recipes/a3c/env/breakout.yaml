@@ -8,6 +8,9 @@
 env:
   id: ALE/Breakout-v5          # v5: frame skip 4, sticky actions 0.25
   num_envs: 1                  # one emulator per worker, as in the paper
+  # config.yaml's 16 envs per worker, reward scale 0.1 and learning rate 2e-3 are tuned
+  # for CartPole; this env keeps the settings it was run with before 2026-12-18
+  reward_scale: 1.0
 
 collector:
   t_max: 5
@@ -19,6 +22,8 @@ model:
   critic_hidden: [64]
 
 optim:
+  lr: 0.0007
+  critic_lr: 0.0007
   max_grad_norm: 40.0          # the A3C paper's clipping
 
 eval:

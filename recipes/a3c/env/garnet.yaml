@@ -7,6 +7,9 @@
 env:
   id: finite/Garnet-10-4-2-s0
   num_envs: 4
+  # config.yaml's 16 envs per worker, reward scale 0.1 and learning rate 2e-3 are tuned
+  # for CartPole; this env keeps the settings it was run with before 2026-12-18
+  reward_scale: 1.0
 
 collector:
   total_frames: 200000
@@ -22,4 +25,6 @@ eval:
   interval_frames: 10000
 
 optim:
+  lr: 0.0007
+  critic_lr: 0.0007
   lr_schedule: constant       # the variants' limits are the comparison: no annealing
