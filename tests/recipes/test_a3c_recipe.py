@@ -92,7 +92,8 @@ def test_two_workers_update_the_shared_model_and_the_return_rises(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     summary = summary_of(tmp_path / "run")
     assert summary["workers"] == 2 and summary["frames"] >= 20000
-    assert all(n > 100 for n in summary["updates_per_worker"])  # both trained
+    # both trained: 20,000 frames are 250 updates of 16 copies x 5 steps between the two
+    assert all(n > 50 for n in summary["updates_per_worker"])
     assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 50
     assert len(set(json.loads((tmp_path / "run" / "workers.json").read_text())["pids"])) == 2
     ckpt = sorted((tmp_path / "run" / "checkpoints").glob("*.pt"))[-1]
@@ -143,7 +144,7 @@ def test_ctrl_c_stops_every_worker_and_leaves_a_resumable_checkpoint(tmp_path):
 @pytest.mark.slow
 def test_the_dual_averaging_variant_trains_with_a_falling_entropy_coefficient(tmp_path):
     proc = run(tmp_path / "run", "variant=dual_averaging", "collector.total_frames=4000",
-               "workers=1", "logger.backend=csv")
+               "workers=1", "logger.backend=csv", "env.num_envs=4")  # 200 updates
     assert proc.returncode == 0, proc.stderr[-2000:]
     summary = summary_of(tmp_path / "run")
     assert summary["algorithm"] == "a3c (dual_averaging)" and summary["updates"] > 100
@@ -157,11 +158,11 @@ def test_ray_backend_with_two_workers(tmp_path):
     # 2,000 frames is a smoke budget: at the full rate throughout (the default anneals it
     # to 0 by frame 2,000, which halves the learning this asserts)
     proc = run(tmp_path / "run", "backend=ray", "workers=2", "collector.total_frames=2000",
-               "optim.lr_schedule=constant", timeout=400)
+               "optim.lr_schedule=constant", "env.num_envs=4", timeout=400)  # 100 updates
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = summary_of(tmp_path / "run")
     assert summary["backend"] == "ray" and summary["frames"] == 2000
-    cfg = compose("a3c")
+    cfg = compose("a3c", "env.num_envs=4")
     batch = cfg.collector.t_max * cfg.env.num_envs
     assert summary["updates"] == 2000 // batch  # one update per t_max × num_envs frames
     assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 30  # seed 0: 10 → 99
