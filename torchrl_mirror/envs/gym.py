@@ -138,6 +138,18 @@ def bounds_normalization(env: EnvBase) -> ObservationNorm:
                            standard_normal=True)
 
 
+def is_reward_scale(value: object) -> bool:
+    """Whether ``value`` can be ``make_env``'s ``reward_scale``: a finite number > 0 (not
+    a bool). The one test ``make_env`` and the recipes' config check share.
+
+    Example:
+        >>> is_reward_scale(0.1), is_reward_scale(0), is_reward_scale(float("nan"))
+        (True, False, False)
+    """
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value) and value > 0)
+
+
 def _scale_rewards(env: TransformedEnv, reward_scale: float) -> TransformedEnv:
     """``env`` with TorchRL's ``RewardScaling(0, reward_scale)`` appended (after its
     ``RewardSum``, which keeps summing the unscaled reward); ``env`` itself at 1."""
@@ -188,7 +200,7 @@ def make_env(
     if num_envs < 1:
         raise ValueError(f"env.num_envs must be ≥ 1, got {num_envs}")
     check_grayscale(grayscale)
-    if not (math.isfinite(reward_scale) and reward_scale > 0):
+    if not is_reward_scale(reward_scale):
         raise ValueError(f"env.reward_scale must be a finite number > 0, got {reward_scale}")
     if backend not in ATARI_BACKENDS:
         raise ValueError(f"env.backend must be one of {list(ATARI_BACKENDS)}, got {backend!r}")

@@ -4,7 +4,6 @@ evaluation, logger, checkpoints. Each failure names its setting (see
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import torch
@@ -70,10 +69,10 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
         except ValueError as err:
             raise ConfigError(str(err)) from None
     if "reward_scale" in cfg.env:
-        scale = cfg.env.reward_scale
-        check(isinstance(scale, (int, float)) and not isinstance(scale, bool)
-              and math.isfinite(scale) and scale > 0, "env.reward_scale",
-              f"must be a finite number > 0, got {scale!r}")
+        from torchrl_mirror.envs.gym import is_reward_scale
+
+        check(is_reward_scale(cfg.env.reward_scale), "env.reward_scale",
+              f"must be a finite number > 0, got {cfg.env.reward_scale!r}")
     if batch_key is not None:
         fpb = cfg.collector.frames_per_batch
         check(isinstance(fpb, int) and fpb >= cfg.env.num_envs and fpb % cfg.env.num_envs == 0,
