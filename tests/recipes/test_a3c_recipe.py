@@ -155,17 +155,21 @@ def test_the_dual_averaging_variant_trains_with_a_falling_entropy_coefficient(tm
 
 @pytest.mark.slow
 def test_ray_backend_with_two_workers(tmp_path):
-    # 2,000 frames is a smoke budget: at the full rate throughout (the default anneals it
-    # to 0 by frame 2,000, which halves the learning this asserts)
-    proc = run(tmp_path / "run", "backend=ray", "workers=2", "collector.total_frames=2000",
-               "optim.lr_schedule=constant", "env.num_envs=4", timeout=400)  # 100 updates
+    # 6,000 frames at the full rate throughout, evaluated every 2,000: one evaluation after
+    # 2,000 frames was not enough (the order in which Ray delivers the two workers' batches
+    # varies, and one CI run ended that single evaluation where it began, 10 → 10). Seeds
+    # 0-3, measured: best of the three later evaluations 67-389 above the first.
+    proc = run(tmp_path / "run", "backend=ray", "workers=2", "collector.total_frames=6000",
+               "eval.interval_frames=2000", "eval.episodes=10", "optim.lr_schedule=constant",
+               "env.num_envs=4", timeout=400)  # 300 updates
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = summary_of(tmp_path / "run")
-    assert summary["backend"] == "ray" and summary["frames"] == 2000
+    assert summary["backend"] == "ray" and summary["frames"] == 6000
     cfg = compose("a3c", "env.num_envs=4")
     batch = cfg.collector.t_max * cfg.env.num_envs
-    assert summary["updates"] == 2000 // batch  # one update per t_max × num_envs frames
-    assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 30  # seed 0: 10 → 99
+    assert summary["updates"] == 6000 // batch  # one update per t_max × num_envs frames
+    assert len(summary["eval_curve"]) == 4
+    assert summary["best_eval_return"] > summary["eval_curve"][0][1] + 30
 
 
 @pytest.mark.parametrize(
