@@ -324,6 +324,16 @@ def test_staggered_starts_on_an_env_without_episodes_of_fixed_length_is_one_line
     assert check_config_error("trpo", *overrides, "env.stagger_starts=true") == message
 
 
+@pytest.mark.parametrize("recipe_name", ["trpo", "reps", "mdpo", "a3c"])
+@pytest.mark.parametrize("overrides,message", [
+    (("env.physics=batched",), "env.physics=batched serves Acrobot-v1 and Pendulum-v1, got "
+                               "env.id='CartPole-v1' (use env.physics=gymnasium)"),
+    (("env.physics=fast",), "env.physics must be one of ['gymnasium', 'batched'], got 'fast'"),
+])
+def test_a_bad_physics_setting_is_one_line_in_every_recipe(recipe_name, overrides, message):
+    assert check_config_error(recipe_name, *overrides) == message
+
+
 def test_a_resume_that_changes_the_envs_layout_names_the_override(tmp_path):
     code, err = run_in_process("trpo", tmp_path / "a", *SMALL, "collector.total_frames=1024",
                                "eval.interval_frames=1024")

@@ -50,13 +50,19 @@ from torchrl_mirror.envs.atari import (
     atari_transforms,
     check_grayscale,
 )
+from torchrl_mirror.envs.batched_physics import (
+    PHYSICS_MODES,
+    BatchedPhysicsVectorEnv,
+    batched_env_thunk,
+    has_batched_physics,
+)
 from torchrl_mirror.envs.finite_ids import is_finite, parse_finite_id
 from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
 from torchrl_mirror.envs.minatar import is_minatar, minatar_transforms, register_minatar
 from torchrl_mirror.envs.staggered_start import StaggeredStart, time_limit
 
-__all__ = ["make_env", "is_atari", "check_env_id", "check_staggerable", "NORMALIZE_MODES",
-           "bounds_normalization"]
+__all__ = ["make_env", "is_atari", "check_env_id", "check_staggerable", "check_physics",
+           "NORMALIZE_MODES", "bounds_normalization"]
 
 NORMALIZE_MODES = ("none", "bounds")
 """``make_env``'s ``normalize=``: ``"none"`` (the observations as the env gives them) or
@@ -98,6 +104,17 @@ def check_staggerable(env_id: str, backend: str = "gymnasium") -> None:
         raise ValueError("env.stagger_starts: env.backend=ale_vector steps its copies in C++; "
                          "staggering needs env.backend=gymnasium")
     time_limit(env_id)
+
+
+def check_physics(env_id: str, physics: str) -> None:
+    """Raise ``ValueError`` naming ``env.physics`` unless it is one of
+    :data:`~torchrl_mirror.envs.batched_physics.PHYSICS_MODES`, and ``"batched"`` only for
+    an id with batched physics (Acrobot-v1, Pendulum-v1)."""
+    if physics not in PHYSICS_MODES:
+        raise ValueError(f"env.physics must be one of {list(PHYSICS_MODES)}, got {physics!r}")
+    if physics == "batched" and not has_batched_physics(env_id):
+        raise ValueError(f"env.physics=batched serves Acrobot-v1 and Pendulum-v1, got "
+                         f"env.id={env_id!r} (use env.physics=gymnasium)")
 
 
 def _single(env_id: str, atari_kwargs: dict, stagger: bool = False):
@@ -172,6 +189,7 @@ def make_env(
     emulator_threads: int = 0,
     stagger_starts: bool = False,
     reward_scale: float = 1.0,
+    physics: str = "gymnasium",
 ) -> EnvBase:
     """A batched TorchRL env over ``num_envs`` copies of ``env_id``.
 
@@ -192,6 +210,9 @@ def make_env(
     episodes; evaluation envs should not set it. ``reward_scale`` multiplies the reward
     the learner reads (TorchRL's ``RewardScaling``, r ← c·r) after ``RewardSum``, so
     ``"episode_reward"`` stays the env's own return; training envs only.
+    ``physics="batched"`` computes Acrobot-v1's or Pendulum-v1's step for all copies in
+    one NumPy call (:mod:`torchrl_mirror.envs.batched_physics`: gymnasium's equations,
+    bit for bit the same transitions) instead of copy by copy.
     """
     if normalize not in NORMALIZE_MODES:
         raise ValueError(f"env.normalize must be one of {list(NORMALIZE_MODES)}, "
@@ -206,6 +227,7 @@ def make_env(
         raise ValueError(f"env.backend must be one of {list(ATARI_BACKENDS)}, got {backend!r}")
     if stagger_starts:
         check_staggerable(env_id, backend)
+    check_physics(env_id, physics)
     if backend == "ale_vector":
         if not is_atari(env_id):
             raise ValueError(f"env.backend=ale_vector serves ALE ids (ALE/...), got {env_id!r}")
@@ -224,8 +246,12 @@ def make_env(
                            device=device)
         return _scale_rewards(TransformedEnv(env, Compose(RewardSum())), reward_scale)
     atari_kwargs = atari_make_kwargs(frame_skip, repeat_action_probability, grayscale)
-    vector = SyncVectorEnv([_single(env_id, atari_kwargs, stagger_starts)] * num_envs,
-                           autoreset_mode=AutoresetMode.DISABLED)
+    if physics == "batched":
+        vector = BatchedPhysicsVectorEnv(
+            [batched_env_thunk(env_id, StaggeredStart if stagger_starts else None)] * num_envs)
+    else:
+        vector = SyncVectorEnv([_single(env_id, atari_kwargs, stagger_starts)] * num_envs,
+                               autoreset_mode=AutoresetMode.DISABLED)
     env = GymWrapper(vector, device=device)
     transforms = []
     if is_atari(env_id):

@@ -68,6 +68,13 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
             check_staggerable(cfg.env.id, cfg.env.get("backend", "gymnasium"))
         except ValueError as err:
             raise ConfigError(str(err)) from None
+    if "physics" in cfg.env:
+        from torchrl_mirror.envs.gym import check_physics
+
+        try:
+            check_physics(cfg.env.id, cfg.env.physics)
+        except ValueError as err:
+            raise ConfigError(str(err)) from None
     if "reward_scale" in cfg.env:
         from torchrl_mirror.envs.gym import is_reward_scale
 
@@ -102,9 +109,10 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
 
 def env_options(cfg: DictConfig) -> dict:
     """The ``make_env`` keywords a recipe's config sets besides the id, the copies and the
-    seed (``grayscale=``, ``normalize=``, ``backend=`` and ``emulator_threads=`` from the
-    ``env`` settings of those names, where the recipe has them), so the training
-    env, the evaluation env, the vine and every worker build the same observations.
+    seed (``grayscale=``, ``normalize=``, ``backend=``, ``emulator_threads=`` and
+    ``physics=`` from the ``env`` settings of those names, where the recipe has them), so
+    the training env, the evaluation env, the vine and every worker build the same
+    observations.
 
     Example:
         >>> from omegaconf import OmegaConf
@@ -113,7 +121,7 @@ def env_options(cfg: DictConfig) -> dict:
         {'grayscale': 'emulator'}
     """
     return {key: cfg.env[key] for key in ("grayscale", "normalize", "backend",
-                                          "emulator_threads") if key in cfg.env}
+                                          "emulator_threads", "physics") if key in cfg.env}
 
 
 def training_env_options(cfg: DictConfig) -> dict:

@@ -1,0 +1,254 @@
+r"""Batched physics: gymnasium's own Acrobot-v1 and Pendulum-v1 equations, computed for
+all copies of a ``SyncVectorEnv`` in one NumPy call per step (``make_env(...,
+physics="batched")``, a recipe's ``env.physics=batched``).
+
+A ``SyncVectorEnv`` steps its copies one by one in Python. On Acrobot-v1 most of that
+time is the unwrapped env's fourth-order Runge–Kutta step on a 5-vector, some twenty
+NumPy calls on scalars per copy; a py-spy profile of the TRPO recipe with 32 copies put
+57% of its collection there. :class:`BatchedPhysicsVectorEnv` computes the next state,
+the termination and the observation of every copy at once with the same expressions in
+the same order (float64 state, float32 observations and, on Pendulum, the float32 torque
+gymnasium's step computes with), writes each copy's result into its unwrapped env and
+then steps the copies as ``SyncVectorEnv`` does, so every wrapper (``TimeLimit``,
+:class:`~torchrl_mirror.envs.StaggeredStart`, ...) runs unchanged and only the unwrapped
+env's arithmetic is skipped. Resets, seeding and the random initial states are
+gymnasium's own (each copy resets itself), and :func:`~torchrl_mirror.envs.env_state`
+saves and restores the copies as before.
+
+The MDP is unchanged: ``tests/envs/test_batched_physics.py`` steps both ways from the same
+seeds with the same actions, resets included, and requires equal observations, rewards,
+terminations and truncations (NumPy's vectorized sine and cosine may differ from its
+scalar ones in the last bit, which the tests bound). Other ids, and copies whose
+constants were changed (``torque_noise_max``, ``book_or_nips="nips"``), step the plain
+way.
+
+Example:
+    >>> env = make_batched_vector_env("Acrobot-v1", 4)
+    >>> obs, _ = env.reset(seed=0)
+    >>> obs, reward, terminated, truncated, _ = env.step(np.array([0, 1, 2, 0]))
+    >>> obs.shape, reward.tolist()
+    ((4, 6), [-1.0, -1.0, -1.0, -1.0])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.envs.classic_control.acrobot import AcrobotEnv
+from gymnasium.envs.classic_control.pendulum import PendulumEnv
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from gymnasium.vector.utils import iterate
+
+__all__ = ["PHYSICS_MODES", "BatchedPhysicsVectorEnv", "has_batched_physics",
+           "make_batched_vector_env", "acrobot_batch_step", "pendulum_batch_step"]
+
+PHYSICS_MODES = ("gymnasium", "batched")
+"""``make_env``'s ``physics=``: ``"gymnasium"`` (each copy computes its own step) or
+``"batched"`` (:class:`BatchedPhysicsVectorEnv`, for the ids of
+:func:`has_batched_physics`)."""
+
+_PENDING = "_batched_step"  # the unwrapped env's precomputed step, consumed by its step()
+
+
+def _sq(x: np.ndarray) -> np.ndarray:
+    """``x**2`` element by element as NumPy computes it on one scalar of ``x``'s dtype
+    (C's ``pow``), which the source does; an array's ``x**2`` is ``x*x`` and differs
+    from it in the last bit about once in a thousand values. A list of 32 scalars costs a
+    few microseconds."""
+    if x.dtype == np.float64:
+        return np.array([v**2 for v in x.tolist()], dtype=np.float64)
+    return np.array([v**2 for v in x], dtype=x.dtype)
+
+
+def _wrap(x: np.ndarray, m: float, M: float) -> np.ndarray:
+    """gymnasium's ``acrobot.wrap`` elementwise: the same subtractions, the same order."""
+    diff = M - m
+    while (above := x > M).any():
+        x = np.where(above, x - diff, x)
+    while (below := x < m).any():
+        x = np.where(below, x + diff, x)
+    return x
+
+
+def _acrobot_derivatives(env: AcrobotEnv, y: np.ndarray) -> np.ndarray:
+    """``AcrobotEnv._dsdt`` (the book's equations) on rows ``y = [θ1, θ2, θ̇1, θ̇2, a]``."""
+    m1, m2 = env.LINK_MASS_1, env.LINK_MASS_2
+    l1, lc1, lc2 = env.LINK_LENGTH_1, env.LINK_COM_POS_1, env.LINK_COM_POS_2
+    I1 = I2 = env.LINK_MOI  # noqa: N806 (the source's names)
+    g = 9.8
+    a, theta1, theta2, dtheta1, dtheta2 = y[:, 4], y[:, 0], y[:, 1], y[:, 2], y[:, 3]
+    d1 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * np.cos(theta2)) + I1 + I2
+    d2 = m2 * (lc2**2 + l1 * lc2 * np.cos(theta2)) + I2
+    phi2 = m2 * lc2 * g * np.cos(theta1 + theta2 - np.pi / 2.0)
+    phi1 = (
+        -m2 * l1 * lc2 * _sq(dtheta2) * np.sin(theta2)
+        - 2 * m2 * l1 * lc2 * dtheta2 * dtheta1 * np.sin(theta2)
+        + (m1 * lc1 + m2 * l1) * g * np.cos(theta1 - np.pi / 2)
+        + phi2
+    )
+    ddtheta2 = (
+        a + d2 / d1 * phi1 - m2 * l1 * lc2 * _sq(dtheta1) * np.sin(theta2) - phi2
+    ) / (m2 * lc2**2 + I2 - _sq(d2) / d1)
+    ddtheta1 = -(d2 * ddtheta2 + phi1) / d1
+    return np.stack([dtheta1, dtheta2, ddtheta1, ddtheta2, np.zeros_like(a)], axis=1)
+
+
+def acrobot_batch_step(env: AcrobotEnv, states: np.ndarray, actions: np.ndarray):
+    """``AcrobotEnv.step``'s arithmetic for rows of ``states`` (θ1, θ2, θ̇1, θ̇2) and
+    integer ``actions``, with ``env``'s constants: (next states float64 [N, 4], terminated
+    [N] bool, observations float32 [N, 6]). One RK4 step of length ``env.dt``, angles
+    wrapped to [−π, π], velocities clipped, terminal when −cos θ1 − cos(θ1 + θ2) > 1."""
+    torque = np.asarray(env.AVAIL_TORQUE, dtype=np.float64)[np.asarray(actions, dtype=np.int64)]
+    y0 = np.concatenate([np.asarray(states, dtype=np.float64), torque[:, None]], axis=1)
+    dt = env.dt - 0  # rk4's t[1] - t[0] with t = [0, dt]
+    dt2 = dt / 2.0
+    k1 = _acrobot_derivatives(env, y0)
+    k2 = _acrobot_derivatives(env, y0 + dt2 * k1)
+    k3 = _acrobot_derivatives(env, y0 + dt2 * k2)
+    k4 = _acrobot_derivatives(env, y0 + dt * k3)
+    ns = (y0 + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))[:, :4]
+    ns[:, 0] = _wrap(ns[:, 0], -np.pi, np.pi)
+    ns[:, 1] = _wrap(ns[:, 1], -np.pi, np.pi)
+    ns[:, 2] = np.minimum(np.maximum(ns[:, 2], -env.MAX_VEL_1), env.MAX_VEL_1)
+    ns[:, 3] = np.minimum(np.maximum(ns[:, 3], -env.MAX_VEL_2), env.MAX_VEL_2)
+    terminated = -np.cos(ns[:, 0]) - np.cos(ns[:, 1] + ns[:, 0]) > 1.0
+    obs = np.stack([np.cos(ns[:, 0]), np.sin(ns[:, 0]), np.cos(ns[:, 1]), np.sin(ns[:, 1]),
+                    ns[:, 2], ns[:, 3]], axis=1).astype(np.float32)
+    return ns, terminated, obs
+
+
+def pendulum_batch_step(env: PendulumEnv, states: np.ndarray, actions: np.ndarray):
+    """``PendulumEnv.step``'s arithmetic for rows of ``states`` (θ, θ̇) and torques
+    ``actions`` [N, 1], with ``env``'s constants: (next states float64 [N, 2], rewards [N]
+    float64, observations float32 [N, 3], the clipped torques). The torque keeps its dtype
+    (float32 from TorchRL), as gymnasium's arithmetic does under NumPy's promotion rules."""
+    th, thdot = states[:, 0], states[:, 1]
+    g, m, l, dt = env.g, env.m, env.l, env.dt  # noqa: E741 (the source's names)
+    u = np.clip(np.asarray(actions), -env.max_torque, env.max_torque)[:, 0]
+    costs = _sq((th + np.pi) % (2 * np.pi) - np.pi) + 0.1 * _sq(thdot) + 0.001 * _sq(u)
+    newthdot = thdot + (3 * g / (2 * l) * np.sin(th) + 3.0 / (m * l**2) * u) * dt
+    newthdot = np.clip(newthdot, -env.max_speed, env.max_speed)
+    newth = th + newthdot * dt
+    ns = np.stack([newth, newthdot], axis=1)
+    obs = np.stack([np.cos(ns[:, 0]), np.sin(ns[:, 0]), ns[:, 1]], axis=1).astype(np.float32)
+    return ns, -costs, obs, u
+
+
+class _BatchedAcrobot(AcrobotEnv):
+    """gymnasium's ``AcrobotEnv`` whose ``step`` takes the result
+    :class:`BatchedPhysicsVectorEnv` precomputed for it (its own arithmetic otherwise)."""
+
+    def step(self, a):
+        pending = self.__dict__.pop(_PENDING, None)
+        if pending is None:
+            return super().step(a)
+        self.state, terminated, obs = pending
+        return obs, -1.0 if not terminated else 0.0, terminated, False, {}
+
+    @staticmethod
+    def batchable(env: AcrobotEnv) -> bool:
+        return env.torque_noise_max == 0 and env.book_or_nips == "book"
+
+    @staticmethod
+    def precompute(envs: list[AcrobotEnv], actions: list) -> None:
+        states = np.stack([e.state for e in envs]).astype(np.float64)
+        ns, terminated, obs = acrobot_batch_step(envs[0], states, np.asarray(actions))
+        for i, e in enumerate(envs):
+            e.__dict__[_PENDING] = (ns[i].copy(), bool(terminated[i]), obs[i].copy())
+
+
+class _BatchedPendulum(PendulumEnv):
+    """gymnasium's ``PendulumEnv`` whose ``step`` takes the result
+    :class:`BatchedPhysicsVectorEnv` precomputed for it (its own arithmetic otherwise)."""
+
+    def step(self, u):
+        pending = self.__dict__.pop(_PENDING, None)
+        if pending is None:
+            return super().step(u)
+        self.state, reward, obs, self.last_u = pending
+        return obs, reward, False, False, {}
+
+    @staticmethod
+    def batchable(env: PendulumEnv) -> bool:
+        return True
+
+    @staticmethod
+    def precompute(envs: list[PendulumEnv], actions: list) -> None:
+        states = np.stack([e.state for e in envs]).astype(np.float64)
+        ns, reward, obs, u = pendulum_batch_step(envs[0], states, np.stack(actions))
+        for i, e in enumerate(envs):
+            e.__dict__[_PENDING] = (ns[i].copy(), reward[i], obs[i].copy(), u[i])
+
+
+_BATCHED = {  # gymnasium's entry point → the class that takes precomputed steps
+    "gymnasium.envs.classic_control.acrobot:AcrobotEnv": _BatchedAcrobot,
+    "gymnasium.envs.classic_control.pendulum:PendulumEnv": _BatchedPendulum,
+}
+
+
+def has_batched_physics(env_id: str) -> bool:
+    """Whether ``env_id`` is one of gymnasium's envs this module batches (Acrobot-v1,
+    Pendulum-v1, and any id registered on their classes).
+
+    Example:
+        >>> has_batched_physics("Acrobot-v1"), has_batched_physics("CartPole-v1")
+        (True, False)
+    """
+    return env_id in gym.registry and gym.spec(env_id).entry_point in _BATCHED
+
+
+def batched_env_thunk(env_id: str, wrap: Callable[[gym.Env], gym.Env] | None = None):
+    """A constructor of one copy for :class:`BatchedPhysicsVectorEnv`: ``gym.make`` of
+    ``env_id``'s spec (its ``TimeLimit`` and checkers) with the batchable class as entry
+    point, then ``wrap`` (e.g. :class:`~torchrl_mirror.envs.StaggeredStart`)."""
+    import dataclasses
+
+    spec = gym.spec(env_id)
+    if spec.entry_point not in _BATCHED:
+        raise ValueError(f"env.physics=batched: {env_id!r} has no batched physics; "
+                         "it serves Acrobot-v1 and Pendulum-v1")
+    spec = dataclasses.replace(spec, entry_point=_BATCHED[spec.entry_point])
+
+    def build():
+        env = gym.make(spec)
+        return wrap(env) if wrap is not None else env
+
+    return build
+
+
+class BatchedPhysicsVectorEnv(SyncVectorEnv):
+    """A ``SyncVectorEnv`` (autoreset ``DISABLED``, as TorchRL's ``GymWrapper`` resets
+    copies itself) whose copies' physics is computed in one batched call per step; see
+    the module docstring. Copies that cannot be batched step their own way.
+    """
+
+    def __init__(self, env_fns, **kwargs) -> None:
+        kwargs.setdefault("autoreset_mode", AutoresetMode.DISABLED)
+        super().__init__(env_fns, **kwargs)
+        self._unwrapped = [e.unwrapped for e in self.envs]
+        kinds = {type(e) for e in self._unwrapped}
+        self._kind = kinds.pop() if len(kinds) == 1 else None
+        if self._kind not in _BATCHED.values():
+            raise ValueError("BatchedPhysicsVectorEnv: every copy must be built by "
+                             "batched_env_thunk of one id")
+
+    def step(self, actions):
+        per_copy = list(iterate(self.action_space, actions))
+        envs = self._unwrapped
+        if all(e.state is not None and self._kind.batchable(e) for e in envs):
+            self._kind.precompute(envs, per_copy)
+        try:
+            return super().step(actions)
+        finally:  # nothing left over for a later step (or for env_state)
+            for e in envs:
+                e.__dict__.pop(_PENDING, None)
+
+
+def make_batched_vector_env(env_id: str, num_envs: int,
+                            wrap: Callable[[gym.Env], gym.Env] | None = None
+                            ) -> BatchedPhysicsVectorEnv:
+    """``num_envs`` copies of ``env_id`` (Acrobot-v1 or Pendulum-v1) in a
+    :class:`BatchedPhysicsVectorEnv`, each ``wrap``-ped if given."""
+    return BatchedPhysicsVectorEnv([batched_env_thunk(env_id, wrap)] * num_envs)
