@@ -20,9 +20,10 @@ env:
   stagger_starts: false      # cut each training copy's first episode at a random length
                              # in the time limit (fixed-length episodes: Pendulum);
                              # torchrl_mirror/envs/staggered_start.py
-  physics: gymnasium         # gymnasium: each copy steps gymnasium's own code | batched:
-                             # Acrobot-v1 / Pendulum-v1 for all copies in one NumPy call,
-                             # the same transitions bit for bit (envs/batched_physics.py)
+  physics: auto              # auto: batched where the id has it, else gymnasium | batched:
+                             # CartPole / Acrobot / Pendulum, all copies in one NumPy call,
+                             # the same transitions bit for bit (envs/batched_physics.py) |
+                             # gymnasium: each copy steps gymnasium's own code
 
 collector:
   frames_per_batch: 4096     # N, the samples of q in each dual

@@ -29,9 +29,10 @@ env:
   stagger_starts: false      # cut each training copy's first episode at a random length
                              # in the time limit, so fixed-length episodes (Pendulum) do not
                              # stay in phase; torchrl_mirror/envs/staggered_start.py
-  physics: gymnasium         # gymnasium: each copy steps gymnasium's own code | batched:
-                             # Acrobot-v1 / Pendulum-v1 for all copies in one NumPy call,
-                             # the same transitions bit for bit (envs/batched_physics.py)
+  physics: auto              # auto: batched where the id has it, else gymnasium | batched:
+                             # CartPole / Acrobot / Pendulum, all copies in one NumPy call,
+                             # the same transitions bit for bit (envs/batched_physics.py) |
+                             # gymnasium: each copy steps gymnasium's own code
 
 collector:
   frames_per_batch: 1024     # frames per TRPO iteration, all copies together (CartPole: 4096)

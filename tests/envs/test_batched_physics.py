@@ -17,11 +17,13 @@ from torchrl_mirror.envs.batched_physics import (
     make_batched_vector_env,
 )
 
-IDS = ["Acrobot-v1", "Pendulum-v1"]
+IDS = ["CartPole-v1", "Acrobot-v1", "Pendulum-v1"]
 
 
 def _actions(env_id: str, rng: np.random.Generator, obs: np.ndarray) -> np.ndarray:
     n = len(obs)
+    if env_id == "CartPole-v1":
+        return rng.integers(0, 2, n)
     if env_id == "Acrobot-v1":  # even copies at random (time limits), odd ones pumping
         pump = np.where(obs[:, 5] > 0, 2, 0)  # torque along θ̇2: reaches the goal
         return np.where((np.arange(n) % 2 == 0) | (rng.random(n) < 0.2),
@@ -57,9 +59,11 @@ def test_the_batched_step_equals_gymnasiums_bit_for_bit(env_id):
         assert a.dtype == b.dtype and np.array_equal(a, b), name
     if env_id == "Pendulum-v1":
         assert theirs[3].any(axis=0).all()  # every copy reached the time limit
-    else:
+    elif env_id == "Acrobot-v1":
         assert theirs[3][:, ::2].any(axis=0).all()
         assert theirs[2].sum() >= 10 and (theirs[1] == 0).sum() == theirs[2].sum()  # goals
+    else:  # CartPole: random actions fall within tens of steps
+        assert theirs[2].sum(axis=0).min() >= 10
 
 
 def test_changed_constants_step_the_plain_way():
@@ -88,7 +92,8 @@ def test_make_env_gives_the_same_rollout_with_staggered_starts(env_id):
     for key in ["observation", "action", ("next", "observation"), ("next", "reward"),
                 ("next", "terminated"), ("next", "truncated"), ("next", "episode_reward")]:
         assert torch.equal(ours[key], theirs[key]), key
-    assert theirs["next", "truncated"].any()  # the staggered cuts and the limit happened
+    ended = "terminated" if env_id == "CartPole-v1" else "truncated"  # cuts and limits
+    assert theirs["next", ended].any()
 
 
 def _random_steps(env, start, n: int, seed: int):
@@ -112,18 +117,38 @@ def test_a_saved_env_state_resumes_the_batched_env_exactly(saved_physics):
     assert expected["next", "done"].any()
 
 
-def test_only_acrobot_and_pendulum_have_batched_physics():
+def test_only_cartpole_acrobot_and_pendulum_have_batched_physics():
     assert [has_batched_physics(i) for i in ["Acrobot-v1", "Pendulum-v1", "CartPole-v1",
                                              "MountainCar-v0", "nope-v0"]] == [
-        True, True, False, False, False]
+        True, True, True, False, False]
 
 
 @pytest.mark.parametrize("env_id,physics,message", [
-    ("CartPole-v1", "batched", "env.physics=batched serves Acrobot-v1 and Pendulum-v1, got "
-                               "env.id='CartPole-v1' (use env.physics=gymnasium)"),
-    ("Acrobot-v1", "fast", "env.physics must be one of ['gymnasium', 'batched'], got 'fast'"),
+    ("MountainCar-v0", "batched",
+     "env.physics=batched serves CartPole-v1, Acrobot-v1 and Pendulum-v1, got "
+     "env.id='MountainCar-v0' (use env.physics=gymnasium)"),
+    ("Acrobot-v1", "fast", "env.physics must be one of ['gymnasium', 'batched', 'auto'], "
+     "got 'fast'"),
 ])
 def test_bad_physics_is_refused_naming_the_setting(env_id, physics, message):
     with pytest.raises(ValueError) as err:
         make_env(env_id, 2, physics=physics)
     assert str(err.value) == message
+
+
+def test_auto_batches_where_the_id_has_batched_physics():
+    assert isinstance(make_env("Pendulum-v1", 2, physics="auto").base_env._env,
+                      BatchedPhysicsVectorEnv)
+    plain = make_env("MountainCar-v0", 2, physics="auto").base_env._env
+    assert type(plain) is SyncVectorEnv
+
+
+def test_copies_whose_constants_differ_step_the_plain_way():
+    plain = SyncVectorEnv([lambda: gym.make("Pendulum-v1")] * 4,
+                          autoreset_mode=AutoresetMode.DISABLED)
+    batched = make_batched_vector_env("Pendulum-v1", 4)
+    for vector in (plain, batched):
+        vector.envs[2].unwrapped.dt = 0.02  # one copy integrates with a finer step
+    ours, theirs = _trajectory(batched, "Pendulum-v1", 300), _trajectory(plain, "Pendulum-v1",
+                                                                         300)
+    assert all(np.array_equal(a, b) for a, b in zip(ours, theirs, strict=True))

@@ -326,9 +326,11 @@ def test_staggered_starts_on_an_env_without_episodes_of_fixed_length_is_one_line
 
 @pytest.mark.parametrize("recipe_name", ["trpo", "reps", "mdpo", "a3c"])
 @pytest.mark.parametrize("overrides,message", [
-    (("env.physics=batched",), "env.physics=batched serves Acrobot-v1 and Pendulum-v1, got "
-                               "env.id='CartPole-v1' (use env.physics=gymnasium)"),
-    (("env.physics=fast",), "env.physics must be one of ['gymnasium', 'batched'], got 'fast'"),
+    (("env.id=MountainCar-v0", "env.physics=batched"),
+     "env.physics=batched serves CartPole-v1, Acrobot-v1 and Pendulum-v1, got "
+     "env.id='MountainCar-v0' (use env.physics=gymnasium)"),
+    (("env.physics=fast",), "env.physics must be one of ['gymnasium', 'batched', 'auto'], "
+     "got 'fast'"),
 ])
 def test_a_bad_physics_setting_is_one_line_in_every_recipe(recipe_name, overrides, message):
     assert check_config_error(recipe_name, *overrides) == message

@@ -1,5 +1,5 @@
-r"""Batched physics: gymnasium's own Acrobot-v1 and Pendulum-v1 equations, computed for
-all copies of a ``SyncVectorEnv`` in one NumPy call per step (``make_env(...,
+r"""Batched physics: gymnasium's own CartPole-v1, Acrobot-v1 and Pendulum-v1 equations,
+computed for all copies of a ``SyncVectorEnv`` in one NumPy call per step (``make_env(...,
 physics="batched")``, a recipe's ``env.physics=batched``).
 
 A ``SyncVectorEnv`` steps its copies one by one in Python. On Acrobot-v1 most of that
@@ -15,12 +15,13 @@ env's arithmetic is skipped. Resets, seeding and the random initial states are
 gymnasium's own (each copy resets itself), and :func:`~torchrl_mirror.envs.env_state`
 saves and restores the copies as before.
 
-The MDP is unchanged: ``tests/envs/test_batched_physics.py`` steps both ways from the same
-seeds with the same actions, resets included, and requires equal observations, rewards,
-terminations and truncations (NumPy's vectorized sine and cosine may differ from its
-scalar ones in the last bit, which the tests bound). Other ids, and copies whose
-constants were changed (``torque_noise_max``, ``book_or_nips="nips"``), step the plain
-way.
+The MDP is unchanged, to the bit: ``tests/envs/test_batched_physics.py`` steps both ways
+from the same seeds with the same actions, resets included, and requires identical
+observations, rewards, terminations and truncations. (Squares are taken as the source
+takes them, C's ``pow`` on each scalar, since an array's ``x**2`` is ``x*x`` and differs
+in the last bit about once in a thousand values; NumPy's sine and cosine agree.) Copies
+whose constants differ from each other or from the batch's assumptions
+(``torque_noise_max``, ``book_or_nips="nips"``, a render mode) step the plain way.
 
 Example:
     >>> env = make_batched_vector_env("Acrobot-v1", 4)
@@ -37,17 +38,20 @@ from collections.abc import Callable
 import gymnasium as gym
 import numpy as np
 from gymnasium.envs.classic_control.acrobot import AcrobotEnv
+from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 from gymnasium.envs.classic_control.pendulum import PendulumEnv
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.vector.utils import iterate
 
 __all__ = ["PHYSICS_MODES", "BatchedPhysicsVectorEnv", "has_batched_physics",
-           "make_batched_vector_env", "acrobot_batch_step", "pendulum_batch_step"]
+           "make_batched_vector_env", "acrobot_batch_step", "cartpole_batch_step",
+           "pendulum_batch_step"]
 
-PHYSICS_MODES = ("gymnasium", "batched")
-"""``make_env``'s ``physics=``: ``"gymnasium"`` (each copy computes its own step) or
+PHYSICS_MODES = ("gymnasium", "batched", "auto")
+"""``make_env``'s ``physics=``: ``"gymnasium"`` (each copy computes its own step),
 ``"batched"`` (:class:`BatchedPhysicsVectorEnv`, for the ids of
-:func:`has_batched_physics`)."""
+:func:`has_batched_physics` only) or ``"auto"`` (batched where the id has it, gymnasium's
+otherwise: the recipes' default)."""
 
 _PENDING = "_batched_step"  # the unwrapped env's precomputed step, consumed by its step()
 
@@ -136,6 +140,67 @@ def pendulum_batch_step(env: PendulumEnv, states: np.ndarray, actions: np.ndarra
     return ns, -costs, obs, u
 
 
+def cartpole_batch_step(env: CartPoleEnv, states: np.ndarray, actions: np.ndarray):
+    """``CartPoleEnv.step``'s arithmetic for rows of ``states`` (x, ẋ, θ, θ̇) and actions
+    in {0, 1}, with ``env``'s constants: (next states float64 [N, 4], terminated [N] bool,
+    observations float32 [N, 4])."""
+    x, x_dot, theta, theta_dot = (states[:, i] for i in range(4))
+    force = np.where(np.asarray(actions) == 1, env.force_mag, -env.force_mag)
+    costheta, sintheta = np.cos(theta), np.sin(theta)
+    temp = (force + env.polemass_length * np.square(theta_dot) * sintheta) / env.total_mass
+    thetaacc = (env.gravity * sintheta - costheta * temp) / (
+        env.length * (4.0 / 3.0 - env.masspole * np.square(costheta) / env.total_mass))
+    xacc = temp - env.polemass_length * thetaacc * costheta / env.total_mass
+    if env.kinematics_integrator == "euler":
+        x = x + env.tau * x_dot
+        x_dot = x_dot + env.tau * xacc
+        theta = theta + env.tau * theta_dot
+        theta_dot = theta_dot + env.tau * thetaacc
+    else:  # semi-implicit euler
+        x_dot = x_dot + env.tau * xacc
+        x = x + env.tau * x_dot
+        theta_dot = theta_dot + env.tau * thetaacc
+        theta = theta + env.tau * theta_dot
+    ns = np.stack([x, x_dot, theta, theta_dot], axis=1)
+    terminated = ((x < -env.x_threshold) | (x > env.x_threshold)
+                  | (theta < -env.theta_threshold_radians)
+                  | (theta > env.theta_threshold_radians))
+    return ns, terminated, ns.astype(np.float32)
+
+
+class _BatchedCartPole(CartPoleEnv):
+    """gymnasium's ``CartPoleEnv`` whose ``step`` takes the result
+    :class:`BatchedPhysicsVectorEnv` precomputed for it (its own arithmetic otherwise, and
+    always after a termination, where gymnasium counts and warns)."""
+
+    def step(self, action):
+        pending = self.__dict__.pop(_PENDING, None)
+        if pending is None or self.steps_beyond_terminated is not None:
+            return super().step(action)
+        assert self.action_space.contains(action), f"{action!r} ({type(action)}) invalid"
+        self.state, terminated, obs = pending
+        if terminated:
+            self.steps_beyond_terminated = 0
+            reward = -1.0 if self._sutton_barto_reward else 1.0
+        else:
+            reward = 0.0 if self._sutton_barto_reward else 1.0
+        return obs, reward, terminated, False, {}
+
+    @staticmethod
+    def constants(env: CartPoleEnv) -> tuple:
+        """What the batch reads from one copy; the copies must agree on it (and not render)."""
+        return (env.gravity, env.masspole, env.total_mass, env.length, env.polemass_length,
+                env.force_mag, env.tau, env.kinematics_integrator, env.x_threshold,
+                env.theta_threshold_radians, env._sutton_barto_reward, env.render_mode is None)
+
+    @staticmethod
+    def precompute(envs: list[CartPoleEnv], actions: list) -> None:
+        states = np.stack([e.state for e in envs]).astype(np.float64)
+        ns, terminated, obs = cartpole_batch_step(envs[0], states, np.asarray(actions))
+        for i, e in enumerate(envs):
+            e.__dict__[_PENDING] = (ns[i].copy(), bool(terminated[i]), obs[i].copy())
+
+
 class _BatchedAcrobot(AcrobotEnv):
     """gymnasium's ``AcrobotEnv`` whose ``step`` takes the result
     :class:`BatchedPhysicsVectorEnv` precomputed for it (its own arithmetic otherwise)."""
@@ -148,8 +213,14 @@ class _BatchedAcrobot(AcrobotEnv):
         return obs, -1.0 if not terminated else 0.0, terminated, False, {}
 
     @staticmethod
-    def batchable(env: AcrobotEnv) -> bool:
-        return env.torque_noise_max == 0 and env.book_or_nips == "book"
+    def constants(env: AcrobotEnv) -> tuple:
+        """What the batch reads from one copy; the copies must agree on it (and have no
+        torque noise, the book's equations and no rendering)."""
+        return (env.dt, env.LINK_LENGTH_1, env.LINK_MASS_1, env.LINK_MASS_2,
+                env.LINK_COM_POS_1, env.LINK_COM_POS_2, env.LINK_MOI, env.MAX_VEL_1,
+                env.MAX_VEL_2, tuple(env.AVAIL_TORQUE),
+                env.torque_noise_max == 0 and env.book_or_nips == "book"
+                and env.render_mode is None)
 
     @staticmethod
     def precompute(envs: list[AcrobotEnv], actions: list) -> None:
@@ -171,8 +242,9 @@ class _BatchedPendulum(PendulumEnv):
         return obs, reward, False, False, {}
 
     @staticmethod
-    def batchable(env: PendulumEnv) -> bool:
-        return True
+    def constants(env: PendulumEnv) -> tuple:
+        """What the batch reads from one copy; the copies must agree on it (and not render)."""
+        return env.g, env.m, env.l, env.dt, env.max_torque, env.max_speed, env.render_mode is None
 
     @staticmethod
     def precompute(envs: list[PendulumEnv], actions: list) -> None:
@@ -185,15 +257,16 @@ class _BatchedPendulum(PendulumEnv):
 _BATCHED = {  # gymnasium's entry point → the class that takes precomputed steps
     "gymnasium.envs.classic_control.acrobot:AcrobotEnv": _BatchedAcrobot,
     "gymnasium.envs.classic_control.pendulum:PendulumEnv": _BatchedPendulum,
+    "gymnasium.envs.classic_control.cartpole:CartPoleEnv": _BatchedCartPole,
 }
 
 
 def has_batched_physics(env_id: str) -> bool:
-    """Whether ``env_id`` is one of gymnasium's envs this module batches (Acrobot-v1,
-    Pendulum-v1, and any id registered on their classes).
+    """Whether ``env_id`` is one of gymnasium's envs this module batches (CartPole-v1,
+    Acrobot-v1, Pendulum-v1, and any id registered on their classes).
 
     Example:
-        >>> has_batched_physics("Acrobot-v1"), has_batched_physics("CartPole-v1")
+        >>> has_batched_physics("Acrobot-v1"), has_batched_physics("MountainCar-v0")
         (True, False)
     """
     return env_id in gym.registry and gym.spec(env_id).entry_point in _BATCHED
@@ -208,7 +281,7 @@ def batched_env_thunk(env_id: str, wrap: Callable[[gym.Env], gym.Env] | None = N
     spec = gym.spec(env_id)
     if spec.entry_point not in _BATCHED:
         raise ValueError(f"env.physics=batched: {env_id!r} has no batched physics; "
-                         "it serves Acrobot-v1 and Pendulum-v1")
+                         "it serves CartPole-v1, Acrobot-v1 and Pendulum-v1")
     spec = dataclasses.replace(spec, entry_point=_BATCHED[spec.entry_point])
 
     def build():
@@ -237,7 +310,9 @@ class BatchedPhysicsVectorEnv(SyncVectorEnv):
     def step(self, actions):
         per_copy = list(iterate(self.action_space, actions))
         envs = self._unwrapped
-        if all(e.state is not None and self._kind.batchable(e) for e in envs):
+        constants = self._kind.constants(envs[0])
+        if constants[-1] and all(e.state is not None and self._kind.constants(e) == constants
+                                 for e in envs):
             self._kind.precompute(envs, per_copy)
         try:
             return super().step(actions)
@@ -249,6 +324,6 @@ class BatchedPhysicsVectorEnv(SyncVectorEnv):
 def make_batched_vector_env(env_id: str, num_envs: int,
                             wrap: Callable[[gym.Env], gym.Env] | None = None
                             ) -> BatchedPhysicsVectorEnv:
-    """``num_envs`` copies of ``env_id`` (Acrobot-v1 or Pendulum-v1) in a
+    """``num_envs`` copies of ``env_id`` (CartPole-v1, Acrobot-v1 or Pendulum-v1) in a
     :class:`BatchedPhysicsVectorEnv`, each ``wrap``-ped if given."""
     return BatchedPhysicsVectorEnv([batched_env_thunk(env_id, wrap)] * num_envs)

@@ -109,11 +109,13 @@ def check_staggerable(env_id: str, backend: str = "gymnasium") -> None:
 def check_physics(env_id: str, physics: str) -> None:
     """Raise ``ValueError`` naming ``env.physics`` unless it is one of
     :data:`~torchrl_mirror.envs.batched_physics.PHYSICS_MODES`, and ``"batched"`` only for
-    an id with batched physics (Acrobot-v1, Pendulum-v1)."""
+    an id with batched physics (CartPole-v1, Acrobot-v1, Pendulum-v1)."""
     if physics not in PHYSICS_MODES:
         raise ValueError(f"env.physics must be one of {list(PHYSICS_MODES)}, got {physics!r}")
+    # "auto" is "batched" where has_batched_physics(env_id), "gymnasium" elsewhere
     if physics == "batched" and not has_batched_physics(env_id):
-        raise ValueError(f"env.physics=batched serves Acrobot-v1 and Pendulum-v1, got "
+        raise ValueError("env.physics=batched serves CartPole-v1, Acrobot-v1 and Pendulum-v1, "
+                         f"got "
                          f"env.id={env_id!r} (use env.physics=gymnasium)")
 
 
@@ -210,9 +212,10 @@ def make_env(
     episodes; evaluation envs should not set it. ``reward_scale`` multiplies the reward
     the learner reads (TorchRL's ``RewardScaling``, r ← c·r) after ``RewardSum``, so
     ``"episode_reward"`` stays the env's own return; training envs only.
-    ``physics="batched"`` computes Acrobot-v1's or Pendulum-v1's step for all copies in
-    one NumPy call (:mod:`torchrl_mirror.envs.batched_physics`: gymnasium's equations,
-    bit for bit the same transitions) instead of copy by copy.
+    ``physics="batched"`` computes CartPole-v1's, Acrobot-v1's or Pendulum-v1's step for
+    all copies in one NumPy call (:mod:`torchrl_mirror.envs.batched_physics`: gymnasium's
+    equations, bit for bit the same transitions) instead of copy by copy; ``"auto"`` does
+    so where the id has batched physics.
     """
     if normalize not in NORMALIZE_MODES:
         raise ValueError(f"env.normalize must be one of {list(NORMALIZE_MODES)}, "
@@ -246,7 +249,7 @@ def make_env(
                            device=device)
         return _scale_rewards(TransformedEnv(env, Compose(RewardSum())), reward_scale)
     atari_kwargs = atari_make_kwargs(frame_skip, repeat_action_probability, grayscale)
-    if physics == "batched":
+    if physics == "batched" or (physics == "auto" and has_batched_physics(env_id)):
         vector = BatchedPhysicsVectorEnv(
             [batched_env_thunk(env_id, StaggeredStart if stagger_starts else None)] * num_envs)
     else:

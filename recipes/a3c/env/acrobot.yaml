@@ -6,8 +6,6 @@
 #   python recipes/a3c/train.py env=acrobot
 env:
   id: Acrobot-v1
-  physics: batched             # all copies' physics in one NumPy call: the same
-                               # transitions as gymnasium's, faster (envs/batched_physics.py)
 
 optim:
   lr: 0.0007

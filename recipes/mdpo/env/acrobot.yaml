@@ -5,8 +5,6 @@
 # 128-row minibatches: the critic is what finds the goal's value first.
 env:
   id: Acrobot-v1
-  physics: batched             # all copies' physics in one NumPy call: the same
-                               # transitions as gymnasium's, faster (envs/batched_physics.py)
   num_envs: 8
 
 loss:

@@ -3,8 +3,6 @@
 # on seeds 0-3 (docs/mdpo.md). Only the differences from config.yaml.
 env:
   id: Pendulum-v1
-  physics: batched             # all copies' physics in one NumPy call: the same
-                               # transitions as gymnasium's, faster (envs/batched_physics.py)
   num_envs: 8                 # 256 steps per copy and batch (episodes are 200 steps)
 
 loss:

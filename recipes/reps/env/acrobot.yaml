@@ -6,8 +6,6 @@
 # benchmarks/results/reps_acrobot_tuning/).
 env:
   id: Acrobot-v1
-  physics: batched             # all copies' physics in one NumPy call: the same
-                               # transitions as gymnasium's, faster (envs/batched_physics.py)
   num_envs: 8
 
 collector:

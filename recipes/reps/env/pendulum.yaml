@@ -5,8 +5,6 @@
 # V (bellman or returns form) REPS did not swing the pendulum up (docs/reps.md).
 env:
   id: Pendulum-v1
-  physics: batched             # all copies' physics in one NumPy call: the same
-                               # transitions as gymnasium's, faster (envs/batched_physics.py)
   num_envs: 8
 
 collector:

@@ -7,8 +7,6 @@
 # 68,608, at 1.2x the frames/s. Only the differences from config.yaml.
 env:
   id: Acrobot-v1
-  physics: batched             # all copies' physics in one NumPy call: the same
-                               # transitions as gymnasium's, faster (envs/batched_physics.py)
   num_envs: 32
   stagger_starts: true         # early on every episode runs to the 500-step limit, so the
                                # copies would stay in phase (benchmarks/results/

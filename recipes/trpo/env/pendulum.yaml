@@ -3,8 +3,6 @@
 # Same fields as config.yaml; only the differences are listed here.
 env:
   id: Pendulum-v1
-  physics: batched             # all copies' physics in one NumPy call: the same
-                               # transitions as gymnasium's, faster (envs/batched_physics.py)
   num_envs: 128               # 16 steps per copy and batch; tuned on seeds 0-4, 100k frames
                               # (2026-12-18, benchmarks/results/trpo_stagger_tuning): 5 of 5
                               # stable at -200 from a median 61,440 frames, 1.08x the
