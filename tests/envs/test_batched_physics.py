@@ -1,7 +1,8 @@
-"""``make_env(physics="batched")``: Acrobot-v1's and Pendulum-v1's steps for all copies in
-one NumPy call give the same transitions as gymnasium's copy-by-copy step, bit for bit,
-through resets, time limits, staggered starts and a saved and restored env state; other
-ids and bad values are refused naming ``env.physics``."""
+"""``make_env(physics="batched")``: CartPole-v1's, Acrobot-v1's and Pendulum-v1's steps for
+all copies in one NumPy call give the same transitions as gymnasium's copy-by-copy step,
+bit for bit, through resets, time limits, staggered starts, action-changing wrappers and a
+saved and restored env state; gymnasium's errors stay gymnasium's; other ids and bad
+values are refused naming ``env.physics``."""
 
 import gymnasium as gym
 import numpy as np
@@ -152,3 +153,30 @@ def test_copies_whose_constants_differ_step_the_plain_way():
     ours, theirs = _trajectory(batched, "Pendulum-v1", 300), _trajectory(plain, "Pendulum-v1",
                                                                          300)
     assert all(np.array_equal(a, b) for a, b in zip(ours, theirs, strict=True))
+
+
+def test_a_wrapper_that_changes_the_action_gets_gymnasiums_physics():
+    from gymnasium.wrappers import RescaleAction
+
+    def rescale(env):
+        return RescaleAction(env, np.float32(-1), np.float32(1))  # it sees 2·a, not a
+
+    plain = SyncVectorEnv([lambda: rescale(gym.make("Pendulum-v1"))] * 3,
+                          autoreset_mode=AutoresetMode.DISABLED)
+    batched = make_batched_vector_env("Pendulum-v1", 3, wrap=rescale)
+    for vector in (plain, batched):
+        vector.reset(seed=0)
+    action = np.full((3, 1), 0.5, dtype=np.float32)
+    assert np.array_equal(batched.step(action)[1], plain.step(action)[1])
+
+
+def test_gymnasiums_errors_stay_gymnasiums():
+    with pytest.raises(gym.error.ResetNeeded):  # a step before any reset
+        make_batched_vector_env("Pendulum-v1", 2).step(np.zeros((2, 1), np.float32))
+    plain = SyncVectorEnv([lambda: gym.make("Acrobot-v1")] * 2,
+                          autoreset_mode=AutoresetMode.DISABLED)
+    batched = make_batched_vector_env("Acrobot-v1", 2)
+    for vector in (plain, batched):  # a float action: gymnasium's list index fails
+        vector.reset(seed=0)
+        with pytest.raises(TypeError):
+            vector.step(np.array([0.7, 1.7]))

@@ -21,7 +21,11 @@ observations, rewards, terminations and truncations. (Squares are taken as the s
 takes them, C's ``pow`` on each scalar, since an array's ``x**2`` is ``x*x`` and differs
 in the last bit about once in a thousand values; NumPy's sine and cosine agree.) Copies
 whose constants differ from each other or from the batch's assumptions
-(``torque_noise_max``, ``book_or_nips="nips"``, a render mode) step the plain way.
+(``torque_noise_max``, ``book_or_nips="nips"``, a render mode, a state of another dtype)
+make every copy step gymnasium's way for that step; a wrapper between the vector env and
+the unwrapped env that changes the action, or resets the copy inside ``step``, sends that
+copy down gymnasium's path (the precomputed result is only taken for the state and the
+action it was computed from).
 
 Example:
     >>> env = make_batched_vector_env("Acrobot-v1", 4)
@@ -54,6 +58,27 @@ PHYSICS_MODES = ("gymnasium", "batched", "auto")
 otherwise: the recipes' default)."""
 
 _PENDING = "_batched_step"  # the unwrapped env's precomputed step, consumed by its step()
+
+
+def _same_action(a, b) -> bool:
+    """Whether the action reaching the unwrapped env is the one the batch used: same type,
+    dtype, shape and values (a wrapper that changes it sends the copy down gymnasium's
+    own path)."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, np.ndarray):
+        return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    return bool(a == b)
+
+
+def _take_pending(env: gym.Env, action):
+    """The result precomputed for ``env`` (removed from it), or ``None`` when there is
+    none or it no longer applies: the state changed since (a wrapper reset the copy) or
+    the action is not the one it was computed for."""
+    pending = env.__dict__.pop(_PENDING, None)
+    if pending is None or pending[0] is not env.state or not _same_action(action, pending[1]):
+        return None
+    return pending[2:]
 
 
 def _sq(x: np.ndarray) -> np.ndarray:
@@ -173,8 +198,11 @@ class _BatchedCartPole(CartPoleEnv):
     :class:`BatchedPhysicsVectorEnv` precomputed for it (its own arithmetic otherwise, and
     always after a termination, where gymnasium counts and warns)."""
 
+    STATE_DTYPES = (np.dtype(np.float64),)  # what reset and step leave (a float32 state
+                                            # set by hand takes gymnasium's path)
+
     def step(self, action):
-        pending = self.__dict__.pop(_PENDING, None)
+        pending = _take_pending(self, action)
         if pending is None or self.steps_beyond_terminated is not None:
             return super().step(action)
         assert self.action_space.contains(action), f"{action!r} ({type(action)}) invalid"
@@ -198,16 +226,19 @@ class _BatchedCartPole(CartPoleEnv):
         states = np.stack([e.state for e in envs]).astype(np.float64)
         ns, terminated, obs = cartpole_batch_step(envs[0], states, np.asarray(actions))
         for i, e in enumerate(envs):
-            e.__dict__[_PENDING] = (ns[i].copy(), bool(terminated[i]), obs[i].copy())
+            e.__dict__[_PENDING] = (e.state, actions[i], ns[i].copy(), bool(terminated[i]),
+                                    obs[i].copy())
 
 
 class _BatchedAcrobot(AcrobotEnv):
     """gymnasium's ``AcrobotEnv`` whose ``step`` takes the result
     :class:`BatchedPhysicsVectorEnv` precomputed for it (its own arithmetic otherwise)."""
 
+    STATE_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))  # reset's, step's
+
     def step(self, a):
-        pending = self.__dict__.pop(_PENDING, None)
-        if pending is None:
+        pending = _take_pending(self, a)
+        if pending is None or not isinstance(a, int | np.integer):  # gymnasium's TypeError
             return super().step(a)
         self.state, terminated, obs = pending
         return obs, -1.0 if not terminated else 0.0, terminated, False, {}
@@ -227,15 +258,18 @@ class _BatchedAcrobot(AcrobotEnv):
         states = np.stack([e.state for e in envs]).astype(np.float64)
         ns, terminated, obs = acrobot_batch_step(envs[0], states, np.asarray(actions))
         for i, e in enumerate(envs):
-            e.__dict__[_PENDING] = (ns[i].copy(), bool(terminated[i]), obs[i].copy())
+            e.__dict__[_PENDING] = (e.state, actions[i], ns[i].copy(), bool(terminated[i]),
+                                    obs[i].copy())
 
 
 class _BatchedPendulum(PendulumEnv):
     """gymnasium's ``PendulumEnv`` whose ``step`` takes the result
     :class:`BatchedPhysicsVectorEnv` precomputed for it (its own arithmetic otherwise)."""
 
+    STATE_DTYPES = (np.dtype(np.float64),)
+
     def step(self, u):
-        pending = self.__dict__.pop(_PENDING, None)
+        pending = _take_pending(self, u)
         if pending is None:
             return super().step(u)
         self.state, reward, obs, self.last_u = pending
@@ -251,7 +285,8 @@ class _BatchedPendulum(PendulumEnv):
         states = np.stack([e.state for e in envs]).astype(np.float64)
         ns, reward, obs, u = pendulum_batch_step(envs[0], states, np.stack(actions))
         for i, e in enumerate(envs):
-            e.__dict__[_PENDING] = (ns[i].copy(), reward[i], obs[i].copy(), u[i])
+            e.__dict__[_PENDING] = (e.state, actions[i], ns[i].copy(), reward[i],
+                                    obs[i].copy(), u[i])
 
 
 _BATCHED = {  # gymnasium's entry point → the class that takes precomputed steps
@@ -263,7 +298,7 @@ _BATCHED = {  # gymnasium's entry point → the class that takes precomputed ste
 
 def has_batched_physics(env_id: str) -> bool:
     """Whether ``env_id`` is one of gymnasium's envs this module batches (CartPole-v1,
-    Acrobot-v1, Pendulum-v1, and any id registered on their classes).
+    Acrobot-v1, Pendulum-v1, and any id registered on their classes, such as CartPole-v0).
 
     Example:
         >>> has_batched_physics("Acrobot-v1"), has_batched_physics("MountainCar-v0")
@@ -292,9 +327,10 @@ def batched_env_thunk(env_id: str, wrap: Callable[[gym.Env], gym.Env] | None = N
 
 
 class BatchedPhysicsVectorEnv(SyncVectorEnv):
-    """A ``SyncVectorEnv`` (autoreset ``DISABLED``, as TorchRL's ``GymWrapper`` resets
-    copies itself) whose copies' physics is computed in one batched call per step; see
-    the module docstring. Copies that cannot be batched step their own way.
+    """A ``SyncVectorEnv`` (autoreset ``DISABLED`` unless ``autoreset_mode=`` says
+    otherwise; TorchRL's ``GymWrapper`` resets copies itself) whose copies' physics is
+    computed in one batched call per step; see the module docstring. If any copy cannot
+    be batched (constants that differ, no state yet), all of them step gymnasium's way.
     """
 
     def __init__(self, env_fns, **kwargs) -> None:
@@ -311,8 +347,10 @@ class BatchedPhysicsVectorEnv(SyncVectorEnv):
         per_copy = list(iterate(self.action_space, actions))
         envs = self._unwrapped
         constants = self._kind.constants(envs[0])
-        if constants[-1] and all(e.state is not None and self._kind.constants(e) == constants
-                                 for e in envs):
+        dtypes = self._kind.STATE_DTYPES
+        if constants[-1] and all(getattr(e, "state", None) is not None
+                                 and e.state.dtype in dtypes
+                                 and self._kind.constants(e) == constants for e in envs):
             self._kind.precompute(envs, per_copy)
         try:
             return super().step(actions)
@@ -325,5 +363,6 @@ def make_batched_vector_env(env_id: str, num_envs: int,
                             wrap: Callable[[gym.Env], gym.Env] | None = None
                             ) -> BatchedPhysicsVectorEnv:
     """``num_envs`` copies of ``env_id`` (CartPole-v1, Acrobot-v1 or Pendulum-v1) in a
-    :class:`BatchedPhysicsVectorEnv`, each ``wrap``-ped if given."""
+    :class:`BatchedPhysicsVectorEnv`, each ``wrap``-ped if given (a wrapper that changes
+    the action or resets inside ``step`` makes its copy take gymnasium's path)."""
     return BatchedPhysicsVectorEnv([batched_env_thunk(env_id, wrap)] * num_envs)
