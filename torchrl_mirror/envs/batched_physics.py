@@ -71,6 +71,17 @@ def _same_action(a, b) -> bool:
     return bool(a == b)
 
 
+def _precompute(envs: list[gym.Env], actions: list, batch_step) -> None:
+    """``batch_step`` (``cartpole_batch_step``, ...) on every copy's state and action at
+    once; copy i keeps row i of each result, with the state and the action it was
+    computed from (see :func:`_take_pending`)."""
+    states = np.stack([e.state for e in envs]).astype(np.float64)
+    results = batch_step(envs[0], states, np.asarray(actions))
+    for i, e in enumerate(envs):
+        rows = (r[i].copy() if isinstance(r[i], np.ndarray) else r[i] for r in results)
+        e.__dict__[_PENDING] = (e.state, actions[i], *rows)
+
+
 def _take_pending(env: gym.Env, action):
     """The result precomputed for ``env`` (removed from it), or ``None`` when there is
     none or it no longer applies: the state changed since (a wrapper reset the copy) or
@@ -200,6 +211,7 @@ class _BatchedCartPole(CartPoleEnv):
 
     STATE_DTYPES = (np.dtype(np.float64),)  # what reset and step leave (a float32 state
                                             # set by hand takes gymnasium's path)
+    batch_step = staticmethod(cartpole_batch_step)
 
     def step(self, action):
         pending = _take_pending(self, action)
@@ -207,6 +219,7 @@ class _BatchedCartPole(CartPoleEnv):
             return super().step(action)
         assert self.action_space.contains(action), f"{action!r} ({type(action)}) invalid"
         self.state, terminated, obs = pending
+        terminated = bool(terminated)
         if terminated:
             self.steps_beyond_terminated = 0
             reward = -1.0 if self._sutton_barto_reward else 1.0
@@ -221,13 +234,6 @@ class _BatchedCartPole(CartPoleEnv):
                 env.force_mag, env.tau, env.kinematics_integrator, env.x_threshold,
                 env.theta_threshold_radians, env._sutton_barto_reward, env.render_mode is None)
 
-    @staticmethod
-    def precompute(envs: list[CartPoleEnv], actions: list) -> None:
-        states = np.stack([e.state for e in envs]).astype(np.float64)
-        ns, terminated, obs = cartpole_batch_step(envs[0], states, np.asarray(actions))
-        for i, e in enumerate(envs):
-            e.__dict__[_PENDING] = (e.state, actions[i], ns[i].copy(), bool(terminated[i]),
-                                    obs[i].copy())
 
 
 class _BatchedAcrobot(AcrobotEnv):
@@ -235,12 +241,14 @@ class _BatchedAcrobot(AcrobotEnv):
     :class:`BatchedPhysicsVectorEnv` precomputed for it (its own arithmetic otherwise)."""
 
     STATE_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))  # reset's, step's
+    batch_step = staticmethod(acrobot_batch_step)
 
     def step(self, a):
         pending = _take_pending(self, a)
         if pending is None or not isinstance(a, int | np.integer):  # gymnasium's TypeError
             return super().step(a)
         self.state, terminated, obs = pending
+        terminated = bool(terminated)
         return obs, -1.0 if not terminated else 0.0, terminated, False, {}
 
     @staticmethod
@@ -253,13 +261,6 @@ class _BatchedAcrobot(AcrobotEnv):
                 env.torque_noise_max == 0 and env.book_or_nips == "book"
                 and env.render_mode is None)
 
-    @staticmethod
-    def precompute(envs: list[AcrobotEnv], actions: list) -> None:
-        states = np.stack([e.state for e in envs]).astype(np.float64)
-        ns, terminated, obs = acrobot_batch_step(envs[0], states, np.asarray(actions))
-        for i, e in enumerate(envs):
-            e.__dict__[_PENDING] = (e.state, actions[i], ns[i].copy(), bool(terminated[i]),
-                                    obs[i].copy())
 
 
 class _BatchedPendulum(PendulumEnv):
@@ -267,6 +268,7 @@ class _BatchedPendulum(PendulumEnv):
     :class:`BatchedPhysicsVectorEnv` precomputed for it (its own arithmetic otherwise)."""
 
     STATE_DTYPES = (np.dtype(np.float64),)
+    batch_step = staticmethod(pendulum_batch_step)
 
     def step(self, u):
         pending = _take_pending(self, u)
@@ -280,13 +282,6 @@ class _BatchedPendulum(PendulumEnv):
         """What the batch reads from one copy; the copies must agree on it (and not render)."""
         return env.g, env.m, env.l, env.dt, env.max_torque, env.max_speed, env.render_mode is None
 
-    @staticmethod
-    def precompute(envs: list[PendulumEnv], actions: list) -> None:
-        states = np.stack([e.state for e in envs]).astype(np.float64)
-        ns, reward, obs, u = pendulum_batch_step(envs[0], states, np.stack(actions))
-        for i, e in enumerate(envs):
-            e.__dict__[_PENDING] = (e.state, actions[i], ns[i].copy(), reward[i],
-                                    obs[i].copy(), u[i])
 
 
 _BATCHED = {  # gymnasium's entry point → the class that takes precomputed steps
@@ -351,7 +346,7 @@ class BatchedPhysicsVectorEnv(SyncVectorEnv):
         if constants[-1] and all(getattr(e, "state", None) is not None
                                  and e.state.dtype in dtypes
                                  and self._kind.constants(e) == constants for e in envs):
-            self._kind.precompute(envs, per_copy)
+            _precompute(envs, per_copy, self._kind.batch_step)
         try:
             return super().step(actions)
         finally:  # nothing left over for a later step (or for env_state)
