@@ -4,7 +4,8 @@
 
 The ecosystem's PPO with everything but the policy update taken from ``recipes/mdpo``:
 the same config (``recipes/mdpo/config.yaml`` with the env's group option), envs,
-networks, TorchRL ``Collector``, GAE, critic fit and evaluation. Each iteration takes
+networks, TorchRL ``Collector``, GAE, critic fit and evaluation (the training envs with
+the config's ``env.stagger_starts`` and ``env.reward_scale``, as the recipe's). Each iteration takes
 the same ``optim.epochs`` passes of ``optim.minibatch`` Adam steps at ``optim.lr``, on
 PPO's clipped objective (ε = 0.2, no entropy bonus) instead of MDPO's penalized one. A
 comparison with MDPO therefore isolates the update rule. Runs in this project's own
@@ -34,6 +35,7 @@ from torchrl_mirror.training import (  # noqa: E402
     env_options,
     fit_critic,
     make_evaluator,
+    training_env_options,
 )
 
 GROUPS = {"CartPole-v1": "cartpole", "Acrobot-v1": "acrobot", "Pendulum-v1": "pendulum"}
@@ -45,7 +47,9 @@ def main() -> None:
     cfg, _ = compose_config(ROOT / "recipes" / "mdpo", "config", [f"env={GROUPS[args.env]}"])
     torch.manual_seed(args.seed)
     torch.set_num_threads(1)
-    env = make_env(args.env, cfg.env.num_envs, seed=args.seed, **env_options(cfg))
+    # the training envs as the recipe builds them (staggered starts, reward scale: the
+    # config's), the evaluation envs whole and unscaled
+    env = make_env(args.env, cfg.env.num_envs, seed=args.seed, **training_env_options(cfg))
     obs_dim = env.observation_spec["observation"].shape[-1]
     actor = make_actor(obs_dim, env.action_spec_unbatched, cfg.model.hidden,
                        cfg.model.activation)

@@ -60,7 +60,7 @@ def test_the_defaults_are_on_policy_mdpo():
     ("step_size.initial=-1", "step_size.initial: must be > 0, got -1"),
     ("loss.gae_lambda=2", "loss.gae_lambda: must be in [0, 1], got 2"),
     ("collector.frames_per_batch=1001",
-     "collector.frames_per_batch: must be a positive multiple of env.num_envs=32, got 1001"),
+     "collector.frames_per_batch: must be a positive multiple of env.num_envs=64, got 1001"),
 ])
 def test_check_config_names_the_bad_setting(override, message):
     assert check_config_error("mdpo", override) == message
