@@ -62,6 +62,7 @@ from torchrl_mirror.training import env_options
 
 sys.path.insert(0, str(Path(__file__).parent))
 from protocol import bootstrap_ci, recorded_command, write_result  # noqa: E402
+from run import git_commit, machine  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = [  # (env id, recipe config, overrides, target ratio)
@@ -273,8 +274,14 @@ def to_markdown(rows: list[dict]) -> str:
             f"| {100 * r['ratio']:.1f}% | {interval(r.get('paired_ratios', []))} "
             f"| ≥ {100 * r['target']:.0f}% | {verdict(r)} "
             f"| {100 * r['ratio_random_policy']:.1f}% | {vs_default} "
-            f"| {r.get('date', '?')}, {rounds(r)}, `{r.get('command', '?')}` |")
+            f"| {r.get('date', '?')}, {rounds(r)}, {provenance(r)}`{r.get('command', '?')}` |")
     return "\n".join(lines) + "\n"
+
+
+def provenance(row: dict) -> str:
+    """``commit …, cpu, `` for the rows that record them (the older rows do not)."""
+    parts = [f"commit {row['commit'][:12]}" if "commit" in row else None, row.get("cpu")]
+    return "".join(f"{part}, " for part in parts if part)
 
 
 def main(argv=None) -> list[dict]:
@@ -286,6 +293,8 @@ def main(argv=None) -> list[dict]:
                         help="rounds per repeat (CartPole 20, Breakout 4)")
     parser.add_argument("--repeats", type=int, default=None, help="3; 1 with --quick")
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--only", default=None, metavar="OVERRIDE",
+                        help="only the cases with this override, e.g. env.backend=ale_vector")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
@@ -295,7 +304,13 @@ def main(argv=None) -> list[dict]:
     for env_id in chosen:
         if env_id not in ENV_IDS:
             parser.error(f"--envs: {env_id!r} is not one of {ENV_IDS}")
-    for env_id, name, overrides, target in [case for case in CASES if case[0] in chosen]:
+    cases = [case for case in CASES if case[0] in chosen
+             and (args.only is None or args.only in case[2])]
+    if not cases:
+        parser.error(f"--only: no case of {chosen} has the override {args.only!r} "
+                     f"(cases: {[list(case[2]) for case in CASES if case[0] in chosen]})")
+    stamp, cpu = git_commit(args.out), machine()["cpu"]
+    for env_id, name, overrides, target in cases:
         atari = env_id.startswith("ALE/")
         batches = args.batches or ((1 if atari else 4) if args.quick else (4 if atari else 20))
         rows.append(measure(env_id, name, overrides, target, args.raw_steps, batches, repeats))
@@ -305,7 +320,7 @@ def main(argv=None) -> list[dict]:
               f"{100 * r['target']:.0f}%)", flush=True)
     command = recorded_command("collection_ceiling.py", sys.argv[1:] if argv is None else argv)
     for r in rows:
-        r["command"], r["repeats"] = command, repeats
+        r["command"], r["repeats"], r["commit"], r["cpu"] = command, repeats, stamp, cpu
     saved = args.out / "collection_ceiling.json"
     rows = merge(json.loads(saved.read_text()) if saved.exists() else [], rows)
     write_result(args.out, "collection_ceiling", rows, to_markdown(rows))

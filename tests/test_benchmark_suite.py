@@ -182,6 +182,15 @@ def test_collection_ceiling_reports_ratios(tmp_path):
     md = (tmp_path / "collection_ceiling.md").read_text()
     assert "| CartPole-v1 (`recipes/trpo/config_sample_efficient.yaml`) | 8 × 1,024 |" in md
     assert "| CartPole-v1 (`recipes/trpo/config_fast.yaml`) | 128 × 4,096 |" in md
+    assert all(r["commit"] == collection_ceiling.git_commit(tmp_path) for r in saved)
+    assert f"commit {saved[0]['commit'][:12]}, " in md
+
+
+def test_collection_ceiling_only_names_a_case_that_does_not_exist(capsys):
+    with pytest.raises(SystemExit):
+        collection_ceiling.main(["--envs", "CartPole-v1", "--only", "env.backend=ale_vector"])
+    err = capsys.readouterr().err
+    assert "--only: no case of ['CartPole-v1'] has the override 'env.backend=ale_vector'" in err
 
 
 def test_frame_resize_cost_times_both_chains_and_checks_they_agree(tmp_path):
