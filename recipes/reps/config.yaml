@@ -4,7 +4,7 @@
 
 defaults:
   - _self_
-  - env: cartpole   # env=acrobot|breakout|cartpole|pendulum|riverswim
+  - env: cartpole   # env=acrobot|breakout|cartpole|cartpole_bellman|pendulum|riverswim
   - override hydra/launcher: joblib  # --multirun: parallel jobs, one per core
 
 seed: 0

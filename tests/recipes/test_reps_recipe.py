@@ -35,8 +35,23 @@ def summary_of(run_dir: Path) -> dict:
 
 
 @pytest.mark.slow
+def test_the_default_cartpole_run_reaches_475_within_24k_frames_keeping_the_kl_bound(tmp_path):
+    # the default: the advantage form with Acrobot's envs and critic, 2,048-frame batches
+    proc = run(tmp_path / "run", "collector.total_frames=24576", "eval.interval_frames=4096")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = summary_of(tmp_path / "run")
+    assert summary["frames"] == 24576 and summary["eval_curve"][0][1] < 100
+    assert summary["best_eval_return"] >= 475  # seed 0 first reached 475 at 20,480 frames
+    assert len(summary["diagnostics"]) == 12
+    for row in summary["diagnostics"]:  # the dual in η_P alone still meets the KL bound
+        assert 0 < row["kl"] <= row["epsilon"] * 1.1 and row["temperature"] > 0
+
+
+@pytest.mark.slow
 def test_cartpole_return_rises_and_every_iteration_keeps_the_kl_bound(tmp_path):
-    proc = run(tmp_path / "run", "collector.total_frames=12288", "eval.interval_frames=4096")
+    # the report's form: the dual's own V over random Fourier features (env=cartpole_bellman)
+    proc = run(tmp_path / "run", "env=cartpole_bellman", "collector.total_frames=12288",
+               "eval.interval_frames=4096")
     assert proc.returncode == 0, proc.stderr[-2000:]
     summary = summary_of(tmp_path / "run")
     assert set(summary) >= {"algorithm", "env", "frames", "wall_s", "fps", "final_eval_return",
@@ -151,7 +166,7 @@ def test_resume_uses_this_runs_epsilon_not_the_checkpoints(tmp_path):
         ("loss.epsilon=0", "loss.epsilon: must be > 0, got 0"),
         ("value.kind=tabular", "value.kind: tabular needs a finite/... env (one-hot observations)"),
         ("loss.form=bogus", "loss.form: bellman, returns or advantage, got 'bogus'"),
-        ("loss.form=advantage env.id=finite/RiverSwim-6 value.kind=tabular",
+        ("env=cartpole_bellman loss.form=advantage env.id=finite/RiverSwim-6 value.kind=tabular",
          "value.kind: loss.form=advantage fits V as a critic by regression; use mlp, fourier "
          "or polynomial"),
         ("loss.gae_lambda=1.5", "loss.gae_lambda: must be in [0, 1], got 1.5"),
@@ -159,7 +174,7 @@ def test_resume_uses_this_runs_epsilon_not_the_checkpoints(tmp_path):
         ("env.id=finite/RiverSwim",
          "env.id: unknown finite MDP 'finite/RiverSwim'; use finite/RiverSwim-<n> or "
          "finite/Garnet-<states>-<actions>-<branching>-s<seed>"),
-        ("env.id=ALE/Breakout-v5",
+        ("env=cartpole_bellman env.id=ALE/Breakout-v5",
          "loss.form: ALE frames need loss.form=advantage (a V of 4096 inputs fitted by the "
          "dual fits each batch exactly); see config_atari"),
         ("loss.next_value=mean", "loss.next_value: sample or state_action_mean, got 'mean'"),
