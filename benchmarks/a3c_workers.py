@@ -16,29 +16,24 @@ import json
 import os
 import platform
 import statistics
-import subprocess
 import sys
-import tempfile
 from datetime import date
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+from protocol import recipe_summary  # noqa: E402
 
 
 def run_once(workers: int, frames: int, extra: list[str]) -> dict:
-    with tempfile.TemporaryDirectory() as folder:
-        env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-        proc = subprocess.run(
-            [sys.executable, str(ROOT / "recipes" / "a3c" / "train.py"), f"workers={workers}",
-             f"collector.total_frames={frames}", "eval.interval_frames=1000000",
-             "logger.backend=none", "checkpoint.interval_frames=0",
-             f"hydra.run.dir={folder}", *extra],
-            capture_output=True, text=True, cwd=ROOT, env=env,
-        )
-        if proc.returncode != 0:
-            raise RuntimeError(proc.stderr.strip().splitlines()[-1])
-        summary = json.loads((Path(folder) / "summary.json").read_text())
+    summary = recipe_summary(
+        ROOT / "recipes" / "a3c" / "train.py",
+        [f"workers={workers}", f"collector.total_frames={frames}",
+         "eval.interval_frames=1000000", "logger.backend=none", "checkpoint.interval_frames=0",
+         *extra],
+        cwd=ROOT, env={"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"},
+        label=f"a3c workers={workers}")
     return {"workers": workers, "frames": summary["frames"], "wall_s": summary["wall_s"],
             "fps": summary["fps"], "updates_per_worker": summary["updates_per_worker"]}
 

@@ -24,15 +24,13 @@ import json
 import os
 import platform
 import statistics
-import subprocess
 import sys
-import tempfile
 from datetime import date
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).parent))
-from protocol import recorded_command  # noqa: E402
+from protocol import recipe_summary, recorded_command  # noqa: E402
 from run import git_commit  # noqa: E402
 
 BACKENDS = ("gymnasium", "ale_vector")
@@ -41,18 +39,12 @@ BACKENDS = ("gymnasium", "ale_vector")
 def train_fps(backend: str, batches: int, seed: int, extra: list[str]) -> dict:
     """One recipe run: its summary's frames/s and wall time."""
     frames = 4096 * batches
-    with tempfile.TemporaryDirectory() as tmp:
-        run_dir = Path(tmp) / "run"
-        cmd = [sys.executable, str(ROOT / "recipes" / "trpo" / "train.py"),
-               "--config-name", "config_atari", f"hydra.run.dir={run_dir}",
-               f"env.backend={backend}", f"seed={seed}", "threads=1",
-               f"collector.total_frames={frames}", f"eval.interval_frames={frames}",
-               "eval.episodes=2", "eval.max_steps=200", "logger.backend=none",
-               "checkpoint.interval=0", *extra]
-        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"{backend} run failed:\n{proc.stderr[-2000:]}")
-        summary = json.loads((run_dir / "summary.json").read_text())
+    summary = recipe_summary(
+        ROOT / "recipes" / "trpo" / "train.py",
+        ["--config-name", "config_atari", f"env.backend={backend}", f"seed={seed}",
+         "threads=1", f"collector.total_frames={frames}", f"eval.interval_frames={frames}",
+         "eval.episodes=2", "eval.max_steps=200", "logger.backend=none",
+         "checkpoint.interval=0", *extra], cwd=ROOT, label=backend)
     return {"backend": backend, "seed": seed, "frames": summary["frames"],
             "fps": summary["fps"], "wall_s": summary["wall_s"]}
 

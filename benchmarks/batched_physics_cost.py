@@ -22,11 +22,8 @@ the median over rounds. One torch thread. Writes ``batched_physics_cost.{json,md
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 from datetime import date
 from pathlib import Path
@@ -37,7 +34,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).parent))
-from protocol import recorded_command, write_result  # noqa: E402
+from protocol import recipe_summary, recorded_command, write_result  # noqa: E402
 from run import git_commit, machine  # noqa: E402
 
 from torchrl_mirror.envs.batched_physics import make_batched_vector_env  # noqa: E402
@@ -63,15 +60,12 @@ def raw_us_per_copy_step(env_id: str, copies: int, way: str, steps: int) -> floa
 
 
 def recipe_run(config: str, way: str, frames: int) -> dict:
-    with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, str(ROOT / "recipes" / "trpo" / "train.py"), "--config-name",
-               config, f"hydra.run.dir={tmp}/run", f"env.physics={way}", "threads=1",
-               f"collector.total_frames={frames}", f"eval.interval_frames={frames}",
-               "logger.backend=none", "checkpoint.interval=0"]
-        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"{config} env.physics={way}:\n{proc.stderr[-2000:]}")
-        summary = json.loads((Path(tmp) / "run" / "summary.json").read_text())
+    summary = recipe_summary(
+        ROOT / "recipes" / "trpo" / "train.py",
+        ["--config-name", config, f"env.physics={way}", "threads=1",
+         f"collector.total_frames={frames}", f"eval.interval_frames={frames}",
+         "logger.backend=none", "checkpoint.interval=0"],
+        cwd=ROOT, label=f"{config} env.physics={way}")
     return {"fps": summary["fps"], "eval_curve": summary["eval_curve"]}
 
 

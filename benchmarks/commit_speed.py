@@ -27,7 +27,6 @@ Writes commit_speed_<recipe>.json (both commits, the command, every run) into --
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import subprocess
@@ -38,7 +37,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).parent))
-from protocol import recorded_command, write_result  # noqa: E402
+from protocol import recipe_summary, recorded_command, write_result  # noqa: E402
 from run import git_commit, machine  # noqa: E402
 
 RECIPES = ("trpo", "reps", "a3c", "mdpo")
@@ -56,19 +55,13 @@ def resolve_commit(ref: str) -> str:
 def train_fps(tree: Path, recipe: str, config_name: str, frames: int, seed: int,
               overrides: list[str]) -> dict:
     """One run of ``tree``'s recipe with ``tree``'s package first on the path."""
-    with tempfile.TemporaryDirectory() as tmp:
-        run_dir = Path(tmp) / "run"
-        cmd = [sys.executable, str(tree / "recipes" / recipe / "train.py"),
-               "--config-name", config_name, f"hydra.run.dir={run_dir}", f"seed={seed}",
-               "threads=1", f"collector.total_frames={frames}",
-               f"eval.interval_frames={frames}", "eval.episodes=2",
-               "logger.backend=none", "checkpoint.interval=0", *overrides]
-        env = os.environ | {"PYTHONPATH": os.pathsep.join(
-            [str(tree), *filter(None, [os.environ.get("PYTHONPATH")])])}
-        proc = subprocess.run(cmd, cwd=tree, capture_output=True, text=True, env=env)
-        if proc.returncode != 0:
-            raise RuntimeError(f"{tree.name}: {recipe} run failed:\n{proc.stderr[-2000:]}")
-        summary = json.loads((run_dir / "summary.json").read_text())
+    path = os.pathsep.join([str(tree), *filter(None, [os.environ.get("PYTHONPATH")])])
+    summary = recipe_summary(
+        tree / "recipes" / recipe / "train.py",
+        ["--config-name", config_name, f"seed={seed}", "threads=1",
+         f"collector.total_frames={frames}", f"eval.interval_frames={frames}",
+         "eval.episodes=2", "logger.backend=none", "checkpoint.interval=0", *overrides],
+        cwd=tree, env={"PYTHONPATH": path}, label=f"{tree.name}: {recipe}")
     return {"seed": seed, "frames": summary["frames"], "fps": summary["fps"],
             "wall_s": summary["wall_s"]}
 

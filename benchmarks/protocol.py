@@ -16,7 +16,11 @@ Example:
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+import os
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 THRESHOLDS = {"CartPole-v1": 475.0, "Acrobot-v1": -100.0, "Pendulum-v1": -200.0}
@@ -76,6 +80,28 @@ def bootstrap_ci(
                        method="percentile", rng=np.random.default_rng(seed))
     interval = result.confidence_interval
     return (float(interval.low), float(interval.high))
+
+
+def recipe_summary(script: Path, overrides: Sequence[str], *, cwd: Path,
+                   env: Mapping[str, str] | None = None, label: str = "") -> dict:
+    """Run a recipe (``python script overrides...``) with its run folder in a temporary
+    directory, and return its ``summary.json``; the folder is removed afterwards. A failed
+    run raises ``RuntimeError`` with ``label`` and the end of its stderr. ``env`` is added to
+    this process's environment.
+
+    The benchmarks that time a recipe (frames/s from its summary: training time,
+    evaluation excluded) all run it this way.
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dir = Path(tmp) / "run"
+        proc = subprocess.run([sys.executable, str(script), *overrides,
+                               f"hydra.run.dir={run_dir}"],
+                              cwd=cwd, capture_output=True, text=True,
+                              env=os.environ | dict(env or {}))
+        if proc.returncode != 0:
+            raise RuntimeError(f"{label or Path(script).parent.name} run failed:\n"
+                               f"{proc.stderr[-2000:]}")
+        return json.loads((run_dir / "summary.json").read_text())
 
 
 def recorded_command(script: str, argv: Sequence[str]) -> str:

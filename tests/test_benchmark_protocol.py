@@ -71,3 +71,12 @@ def test_peer_evaluation_seeds_each_env_once_then_plays_new_starts():
     assert first == pytest.approx(np.mean(first_by_hand), abs=1e-9)
     assert second == pytest.approx(np.mean(second_by_hand), abs=1e-9)
     assert abs(first - second) > 1.0  # new starts, not the first ones again
+
+
+def test_recipe_summary_names_the_run_that_failed_with_its_error():
+    from protocol import recipe_summary
+
+    root = Path(__file__).resolve().parents[1]
+    with pytest.raises(RuntimeError, match="^trpo bad run failed:\n.*optim.max_kl"):
+        recipe_summary(root / "recipes" / "trpo" / "train.py", ["optim.max_kl=-1"],
+                       cwd=root, label="trpo bad")
