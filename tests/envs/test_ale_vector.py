@@ -13,6 +13,7 @@ from torchrl.envs.utils import step_mdp
 from torchrl_mirror.envs import env_state, load_env_state, make_env
 from torchrl_mirror.envs.ale_vector import (
     NOT_RESTORABLE,
+    AleVectorEnv,
     ale_game,
     emulator_threads,
     v5_vector_settings,
@@ -88,7 +89,7 @@ def test_resized_frames_agree_with_the_torchrl_pipeline_within_the_kernel_differ
 
 
 def test_an_episode_ends_with_its_last_frame_and_the_next_step_starts_a_new_one():
-    """SameStep autoreset under GymWrapper: at done, ('next', 'observation') is the last
+    """SameStep autoreset in AleVectorEnv: at done, ('next', 'observation') is the last
     frame of the episode (as on the gymnasium backend, which never autoresets), the next
     step acts from the game's reset frame, and episode_reward sums the episode."""
     native, gymnasium = _pair(2)
@@ -116,6 +117,80 @@ def test_an_episode_ends_with_its_last_frame_and_the_next_step_starts_a_new_one(
         if ended >= 2:
             break
     assert ended >= 2
+
+
+def _gym_wrapped(num_envs: int, seed: int):
+    """The same AtariVectorEnv under TorchRL's GymWrapper and transforms (the backend
+    before AleVectorEnv): the reference AleVectorEnv must reproduce."""
+    from torchrl.envs import (
+        ExcludeTransform,
+        FlattenObservation,
+        GymWrapper,
+        RewardSum,
+    )
+
+    from torchrl_mirror.envs import LinearResize
+
+    vector = AtariVectorEnv("breakout", num_envs, num_threads=1,
+                            **v5_vector_settings(4, 0.25, 64))
+    env = GymWrapper(vector, device="cpu")  # SameStep: wrapped with VecGymEnvTransform
+    keys = {"in_keys": ["observation"]}
+    for transform in (ExcludeTransform("env_id", "lives", "frame_number",
+                                       "episode_frame_number"),
+                      LinearResize(64, flatten=False, **keys),
+                      FlattenObservation(-3, -1, **keys), RewardSum()):
+        env.append_transform(transform)
+    env.set_seed(seed)
+    return env
+
+
+def test_ale_vector_env_gives_gymwrappers_transitions_bit_for_bit():
+    """With sticky actions on and the same seed, every observation, reward, done flag and
+    episode return along 1,500 collector-style steps (about 15 episodes ending, reset by
+    mask) equals GymWrapper's over the same AtariVectorEnv."""
+    native = make_env(BREAKOUT, 3, seed=4, backend="ale_vector", emulator_threads=1)
+    reference = _gym_wrapped(3, seed=4)
+    assert native.full_observation_spec == reference.full_observation_spec
+    assert native.full_action_spec == reference.full_action_spec
+    assert native.full_done_spec == reference.full_done_spec
+    td_n, td_r = native.reset(), reference.reset()
+    generator = torch.Generator().manual_seed(2)
+    ended = 0
+    for step in range(1500):
+        action = torch.nn.functional.one_hot(torch.randint(4, (3,), generator=generator), 4)
+        td_n["action"], td_r["action"] = action, action.clone()
+        out_n, td_n = native.step_and_maybe_reset(td_n)
+        out_r, td_r = reference.step_and_maybe_reset(td_r)
+        for key in (("next", "observation"), ("next", "reward"), ("next", "done"),
+                    ("next", "terminated"), ("next", "truncated"), ("next", "episode_reward")):
+            assert torch.equal(out_n[key], out_r[key]), (step, key)
+        assert torch.equal(td_n["observation"], td_r["observation"]), step
+        ended += int(out_n["next", "done"].sum())
+    assert ended >= 5
+
+
+def test_a_reset_mask_resets_only_the_copies_it_names():
+    """A partial reset of a copy that did not end resets its emulator (its reset frame)
+    and leaves the others' frames as they are; a reset without a mask resets all."""
+    env = make_env(BREAKOUT, 2, seed=0, backend="ale_vector", emulator_threads=1)
+    start = env.reset()["observation"].clone()
+    td = env.rollout(40, break_when_any_done=False)
+    moved = td[:, -1]["next", "observation"]
+    assert not torch.equal(moved[0], start[0]) and not torch.equal(moved[1], start[1])
+    partial = td[:, -1]["next"].clone()
+    partial["_reset"] = torch.tensor([[False], [True]])
+    after = env.reset(partial)
+    assert torch.equal(after["observation"][0], moved[0])
+    torch.testing.assert_close(after["observation"][1], start[1])  # Breakout's reset frame
+    assert env.reset()["observation"].shape == (2, 4096)
+
+
+def test_ale_vector_env_needs_the_same_step_autoreset():
+    vector = AtariVectorEnv("breakout", 1, num_threads=1,
+                            **{**v5_vector_settings(4, 0.25, 64), "autoreset_mode": "NextStep"})
+    with pytest.raises(ValueError, match="AleVectorEnv: the AtariVectorEnv must autoreset "
+                                         "SameStep"):
+        AleVectorEnv(vector, image_size=64)
 
 
 def test_the_state_says_the_emulators_cannot_be_restored():

@@ -1,12 +1,14 @@
-r"""The native Atari backend: ale-py's C++ ``AtariVectorEnv`` under TorchRL's ``GymWrapper``
+r"""The native Atari backend: ale-py's C++ ``AtariVectorEnv`` as a TorchRL env
 (``make_env(..., backend="ale_vector")``, a recipe's ``env.backend=ale_vector``).
 
 ``AtariVectorEnv`` steps all copies in C++ threads and renders the report's observation
-itself: the grayscale frame, resized to 64×64. TorchRL then only scales it to [0, 1] and
-flattens it to the 4096-vector, so the Python-side work per step is one call for the
-whole batch. The scaling is :class:`~torchrl_mirror.envs.linear_resize.LinearResize` at
-the frame's own size, where its resize is the identity: it maps uint8 to [0, 1] as
-``ToTensorImage`` does and gives the gymnasium backend's bounded spec.
+itself: the grayscale frame, resized to 64×64. :class:`AleVectorEnv` then only scales it
+to [0, 1] (x / 255, as ``ToTensorImage`` does) and flattens it to the 4096-vector, with
+the gymnasium backend's keys and bounded specs, so the Python-side work per step is one
+call for the whole batch. It replaces TorchRL's ``GymWrapper`` with four transforms
+(``VecGymEnvTransform``, ``ExcludeTransform``, the scaling, ``FlattenObservation``), whose
+transitions it reproduces bit for bit, at less Python per step; the difference is
+measured in ``benchmarks/collection_ceiling.py``'s results.
 
 Its defaults are not v5's. :func:`v5_vector_settings` sets each one explicitly, to what
 ``gym.make("ALE/Breakout-v5")`` does:
@@ -24,10 +26,11 @@ Its defaults are not v5's. :func:`v5_vector_settings` sets each one explicitly, 
 | action set | minimal | minimal |
 | episode cap | 108,000 emulator frames | 108,000 |
 
-Autoreset is ``SameStep``: a copy that ends resets within the same ``step``, and TorchRL's
-``GymWrapper`` puts the true last frame in ``("next", "observation")`` and hands out the
-reset frame at the next step (``VecGymEnvTransform``), so no fake transition enters a
-batch (the ``NextStep`` mode's trap, which ``tests/envs/test_ale_vector.py`` checks).
+Autoreset is ``SameStep``: a copy that ends resets within the same ``step``;
+:class:`AleVectorEnv` puts the true last frame in ``("next", "observation")`` and hands
+out the reset frame at the reset TorchRL's collector then calls, so no fake transition
+enters a batch (the ``NextStep`` mode's trap, which ``tests/envs/test_ale_vector.py``
+checks).
 
 **Frames.** The emulators are the same: with sticky actions off, the same seed and the same
 actions, the 210×160 grayscale frames equal the gymnasium backend's pixel for pixel
@@ -53,19 +56,13 @@ from __future__ import annotations
 import os
 
 import gymnasium as gym
+import numpy as np
 import torch
-from torchrl.envs import (
-    EnvBase,
-    ExcludeTransform,
-    FlattenObservation,
-    GymWrapper,
-    RewardSum,
-    TransformedEnv,
-)
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, OneHot, Unbounded
+from torchrl.envs import EnvBase, RewardSum, TransformedEnv
 
-from torchrl_mirror.envs.linear_resize import LinearResize
-
-__all__ = ["ATARI_BACKENDS", "NOT_RESTORABLE", "ale_game", "emulator_threads",
+__all__ = ["ATARI_BACKENDS", "NOT_RESTORABLE", "AleVectorEnv", "ale_game", "emulator_threads",
            "make_ale_vector_env", "v5_vector_settings"]
 
 ATARI_BACKENDS = ("gymnasium", "ale_vector")
@@ -74,8 +71,6 @@ ATARI_BACKENDS = ("gymnasium", "ale_vector")
 
 NOT_RESTORABLE = "ale_vector: emulator states cannot be saved"
 """What ``env_state`` records for an ``AtariVectorEnv``: a resume starts new episodes."""
-
-_INFO_KEYS = ("env_id", "lives", "frame_number", "episode_frame_number")  # ale-py's info
 
 
 def ale_game(env_id: str) -> str:
@@ -117,29 +112,124 @@ def v5_vector_settings(frame_skip: int, repeat_action_probability: float,
             "autoreset_mode": "SameStep"}
 
 
+class AleVectorEnv(EnvBase):
+    r"""A TorchRL env over ale-py's ``AtariVectorEnv`` (``SameStep`` autoreset), with the
+    gymnasium backend's keys and specs, in one ``EnvBase`` instead of ``GymWrapper`` and
+    four transforms.
+
+    Each ``step`` sends the batch's actions (one-hot → index) to the C++ emulators and
+    turns the frames into the report's observation, the flattened frame in [0, 1]:
+
+    .. math::  o = \mathrm{vec}(X) / 255 \in [0, 1]^{h w}.
+
+    A copy that ends resets within the same C++ step; its last frame (ale-py's
+    ``info["final_obs"]``) goes into ``("next", "observation")`` and its reset frame is
+    kept for the ``reset`` that TorchRL's collector calls on done copies, so no fake
+    transition enters a batch and no emulator is reset twice. A reset of a copy that did
+    not just end resets that copy's emulator (ale-py's ``reset_mask``); a reset without a
+    ``"_reset"`` mask resets them all. ``set_seed(s)`` resets copy ``i`` with seed
+    ``s + i``, as ``GymWrapper`` does. Transitions are bit for bit those of
+    ``GymWrapper(AtariVectorEnv)`` under the same seed (``tests/envs/test_ale_vector.py``)
+    at less Python per step (``benchmarks/collection_ceiling.py``).
+
+    Example:
+        >>> from ale_py.vector_env import AtariVectorEnv
+        >>> vector = AtariVectorEnv("breakout", 2, num_threads=1,
+        ...                         **v5_vector_settings(4, 0.25, 64))
+        >>> env = AleVectorEnv(vector, image_size=64)
+        >>> env.rollout(3)["next", "observation"].shape
+        torch.Size([2, 3, 4096])
+    """
+
+    def __init__(self, vector, image_size: int, device: torch.device | str = "cpu"):
+        if getattr(vector, "autoreset_mode", None) is None or \
+                str(getattr(vector.autoreset_mode, "value", vector.autoreset_mode)) != "SameStep":
+            raise ValueError("AleVectorEnv: the AtariVectorEnv must autoreset SameStep "
+                             f"(v5_vector_settings), got {vector.autoreset_mode!r}")
+        n = vector.num_envs
+        super().__init__(batch_size=torch.Size([n]), device=device)
+        self.vector = vector
+        self._pixels = image_size * image_size
+        actions = int(vector.single_action_space.n)
+        brightest = torch.full((n, self._pixels), 255, dtype=torch.uint8)
+        self.observation_spec = Composite(
+            observation=Bounded(low=torch.zeros(n, self._pixels), high=self._frames(brightest),
+                                shape=(n, self._pixels), dtype=torch.float32, device=device),
+            shape=(n,), device=device)
+        self.action_spec = OneHot(actions, shape=(n, actions), dtype=torch.int64, device=device)
+        self.reward_spec = Unbounded(shape=(n, 1), dtype=torch.float32, device=device)
+        flag = Categorical(2, shape=(n, 1), dtype=torch.bool, device=device)
+        self.done_spec = Composite(done=flag, terminated=flag.clone(), truncated=flag.clone(),
+                                   shape=(n,), device=device)
+        self._ended = np.zeros(n, dtype=bool)  # copies the last step ended (and reset)
+        self._reset_frames: torch.Tensor | None = None  # their reset frames
+
+    def _frames(self, frames) -> torch.Tensor:
+        """uint8 frames [n, 1, h, w] → float32 observations [n, h·w] in [0, 1]."""
+        flat = torch.as_tensor(frames).reshape(self.batch_size[0], self._pixels)
+        return flat.to(self.device, torch.float32).mul_(1 / 255)
+
+    def _flags(self, values: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(values).reshape(self.batch_size[0], 1).to(self.device)
+
+    def _set_seed(self, seed: int | None) -> None:
+        self.vector.reset(seed=seed)
+        self._ended[:] = False
+        self._reset_frames = None
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        if mask is None or self._reset_frames is None:
+            frames, _ = self.vector.reset()
+            observation = self._frames(frames)
+            self._ended[:] = False
+        else:
+            mask = mask.reshape(-1).cpu().numpy()
+            observation = self._reset_frames
+            fresh = mask & ~self._ended  # asked to reset without having ended: reset now
+            if fresh.any():
+                frames, _ = self.vector.reset(options={"reset_mask": fresh})
+                observation = torch.where(self._flags(fresh), self._frames(frames), observation)
+            self._ended &= ~mask
+        false = torch.zeros(self.batch_size[0], 1, dtype=torch.bool, device=self.device)
+        return TensorDict({"observation": observation, "done": false,
+                           "terminated": false.clone(), "truncated": false.clone()},
+                          batch_size=self.batch_size, device=self.device)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action").argmax(-1).cpu().numpy()
+        frames, reward, terminated, truncated, info = self.vector.step(action)
+        self._ended = terminated | truncated
+        if self._ended.any():
+            self._reset_frames = self._frames(frames)
+            frames = np.where(self._ended[:, None, None, None], info["final_obs"], frames)
+        terminated, truncated = self._flags(terminated), self._flags(truncated)
+        return TensorDict({"observation": self._frames(frames),
+                           "reward": self._flags(reward.astype(np.float32)),
+                           "done": terminated | truncated, "terminated": terminated,
+                           "truncated": truncated},
+                          batch_size=self.batch_size, device=self.device)
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        self.vector.close()
+        super().close(raise_if_closed=raise_if_closed)
+
+
 def make_ale_vector_env(env_id: str, num_envs: int, seed: int | None = None,
                         device: torch.device | str = "cpu", frame_skip: int = 4,
                         repeat_action_probability: float = 0.25, image_size: int = 64,
                         threads: int = 0) -> EnvBase:
     """``num_envs`` copies of an ALE game in one ``AtariVectorEnv`` with v5's semantics,
     as a TorchRL env with the gymnasium backend's keys and specs: ``"observation"`` (the
-    ``image_size``² frame in [0, 1], float32), a one-hot action and ``"episode_reward"``."""
+    ``image_size``² frame in [0, 1], float32), a one-hot action and ``"episode_reward"``
+    (an :class:`AleVectorEnv` under TorchRL's ``RewardSum``)."""
     from ale_py.vector_env import AtariVectorEnv
 
     vector = AtariVectorEnv(ale_game(env_id), num_envs,
                             num_threads=emulator_threads(threads, num_envs),
                             **v5_vector_settings(frame_skip, repeat_action_probability,
                                                  image_size))
-    # a SameStep vector env comes back as TransformedEnv(GymWrapper, VecGymEnvTransform)
-    env = GymWrapper(vector, device=device)
-    keys = {"in_keys": ["observation"]}
-    for transform in (ExcludeTransform(*_INFO_KEYS),
-                      LinearResize(image_size, flatten=False, **keys),  # uint8 → [0, 1]
-                      FlattenObservation(-3, -1, **keys),  # [1, h, w] → [h·w]
-                      RewardSum()):
-        env.append_transform(transform)
-    if not isinstance(env, TransformedEnv):  # pragma: no cover - torchrl's wrapping
-        raise TypeError("make_ale_vector_env: GymWrapper did not wrap the SameStep env")
+    env = TransformedEnv(AleVectorEnv(vector, image_size, device=device), RewardSum())
     if seed is not None:
         env.set_seed(seed)
     return env

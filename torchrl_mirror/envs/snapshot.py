@@ -20,7 +20,8 @@ functions take the simulator too, for the envs the recipes build:
   observations and flags;
 - a :class:`~torchrl_mirror.envs.FiniteMDPEnv`: its generator (its state lives in the
   tensordict the collector carries);
-- a ``GymWrapper`` over ale-py's ``AtariVectorEnv`` (``backend="ale_vector"``): nothing
+- an :class:`~torchrl_mirror.envs.ale_vector.AleVectorEnv` (ale-py's ``AtariVectorEnv``,
+  ``backend="ale_vector"``), or a ``GymWrapper`` over an ``AtariVectorEnv``: nothing
   can be saved (its C++ interface has no state to clone), so the state says so
   (``{"restorable": False, ...}``, :func:`is_restorable`), loading it changes nothing, and
   a resumed collector starts new episodes (:func:`~torchrl_mirror.training.resume.
@@ -56,6 +57,7 @@ import numpy as np
 import torch
 from torchrl.envs import EnvBase, GymWrapper, TransformedEnv
 
+from torchrl_mirror.envs.ale_vector import NOT_RESTORABLE, AleVectorEnv
 from torchrl_mirror.envs.finite_mdp import FiniteMDPEnv
 
 __all__ = ["env_state", "load_env_state", "gym_env_state", "load_gym_env_state"]
@@ -302,8 +304,6 @@ def _(env: GymWrapper) -> dict[str, Any]:
                 "vector": {name: _encode(getattr(inner, name), f"SyncVectorEnv.{name}")
                            for name in _VECTOR_RUNTIME if hasattr(inner, name)}}
     if type(inner).__name__ == "AtariVectorEnv":
-        from torchrl_mirror.envs.ale_vector import NOT_RESTORABLE
-
         return {"restorable": False, "why": NOT_RESTORABLE}
     if isinstance(inner, gym.vector.VectorEnv):
         raise TypeError(f"env_state: {type(inner).__name__} keeps its copies in other "
@@ -324,6 +324,16 @@ def _(env: GymWrapper, state: dict[str, Any]) -> None:
         load_gym_env_state(copy_, saved)
     for name, value in state.get("vector", {}).items():
         setattr(inner, name, _decode(value))
+
+
+@env_state.register
+def _(env: AleVectorEnv) -> dict[str, Any]:
+    return {"restorable": False, "why": NOT_RESTORABLE}
+
+
+@load_env_state.register
+def _(env: AleVectorEnv, state: dict[str, Any]) -> None:
+    return  # its emulators go on from where they are
 
 
 @env_state.register
