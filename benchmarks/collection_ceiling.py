@@ -14,13 +14,16 @@ copies, and ``config_fast.yaml``, 128, the default, for CartPole-v1;
   they differ, gymnasium's default RGB frames are measured too, as a second baseline);
   with ``env.backend=ale_vector``, ale-py's ``AtariVectorEnv`` with the settings and the
   emulator threads the backend gives it (v5's semantics, 64×64 grayscale in C++), the
-  real limit of that backend;
+  real limit of that backend; with ``collector.interleave=G`` the threads one group gets
+  (the groups step in turn), and beside it, as a second and stricter baseline, one env
+  with all G groups' threads;
 - pipeline: ``torchrl_mirror.envs.make_env`` (SyncVectorEnv with DISABLED autoreset in
   TorchRL's GymWrapper; Breakout with the report's 64×64 grayscale frames, grayscale by the
   emulator as the recipe does, and by TorchRL's GrayScale on RGB frames with
   ``env.grayscale=transform``; ``torchrl_mirror/envs/atari.py``) under
   ``torchrl.collectors.Collector`` with the recipe's actor, as recipes/trpo/train.py
-  builds it;
+  builds it (with ``collector.interleave=G``: G env groups under
+  ``torchrl_mirror.training.InterleavedCollector``, as the recipe builds them);
 - pipeline, random policy: the same collector with no policy (TorchRL's random policy),
   which separates the env side's cost from the policy's.
 
@@ -54,11 +57,13 @@ import gymnasium as gym
 import torch
 from hydra import compose, initialize_config_dir
 from torchrl.collectors import Collector
+from torchrl.envs.utils import RandomPolicy
 
 from torchrl_mirror.envs import make_env
+from torchrl_mirror.envs.ale_vector import emulator_threads
 from torchrl_mirror.envs.atari import V5_FRAME_SKIP, V5_STICKY_ACTIONS, atari_make_kwargs
 from torchrl_mirror.models import make_actor
-from torchrl_mirror.training import env_options
+from torchrl_mirror.training import InterleavedCollector, env_options, make_env_groups
 
 sys.path.insert(0, str(Path(__file__).parent))
 from protocol import bootstrap_ci, recorded_command, write_result  # noqa: E402
@@ -71,6 +76,8 @@ CASES = [  # (env id, recipe config, overrides, target ratio)
     ("ALE/Breakout-v5", "config_atari", ("env.grayscale=transform",), 0.70),
     ("ALE/Breakout-v5", "config_atari", (), 0.70),
     ("ALE/Breakout-v5", "config_atari", ("env.backend=ale_vector",), 0.70),
+    ("ALE/Breakout-v5", "config_atari", ("env.backend=ale_vector", "collector.interleave=2"),
+     0.70),
 ]
 ENV_IDS = sorted({case[0] for case in CASES})
 
@@ -116,7 +123,7 @@ class RawVectorStream(RawStream):
     def __init__(self, env_id: str, num_envs: int, seed: int, threads: int):
         from ale_py.vector_env import AtariVectorEnv
 
-        from torchrl_mirror.envs.ale_vector import ale_game, emulator_threads, v5_vector_settings
+        from torchrl_mirror.envs.ale_vector import ale_game, v5_vector_settings
 
         self.num_envs = num_envs
         self.vec = AtariVectorEnv(ale_game(env_id), num_envs,
@@ -135,17 +142,25 @@ class PipelineStream:
     batch is a warm-up."""
 
     def __init__(self, cfg, with_policy: bool, seed: int, batches: int):
-        env = make_env(cfg.env.id, cfg.env.num_envs, seed=seed, **env_options(cfg))
+        groups = make_env_groups(make_env, cfg.env.id, cfg.env.num_envs,
+                                 groups=cfg.collector.get("interleave", 1), seed=seed,
+                                 **env_options(cfg))
+        env = groups[0]
         actor = None
         if with_policy:
             obs_dim = env.observation_spec["observation"].shape[-1]
             actor = make_actor(obs_dim, env.action_spec_unbatched, cfg.model.hidden,
                                cfg.model.activation, policy=cfg.model.policy)
         fpb = cfg.collector.frames_per_batch
-        self.collector = Collector(env, actor, frames_per_batch=fpb,
-                                   total_frames=fpb * (batches + 1), device="cpu",
-                                   auto_register_policy_transforms=False,
-                                   track_traj_ids=False)
+        total = fpb * (batches + 1)
+        if len(groups) > 1:  # collector.interleave: the recipe's InterleavedCollector
+            self.collector = InterleavedCollector(
+                groups, actor or RandomPolicy(env.full_action_spec), frames_per_batch=fpb,
+                total_frames=total)
+        else:
+            self.collector = Collector(env, actor, frames_per_batch=fpb, total_frames=total,
+                                       device="cpu", auto_register_policy_transforms=False,
+                                       track_traj_ids=False)
         self.it = iter(self.collector)
         next(self.it)  # warm-up batch
 
@@ -176,18 +191,26 @@ def measure(env_id: str, name: str, overrides: tuple, target: float, raw_steps: 
     rates = {k: [] for k in ("raw", "raw_default_obs", "pipeline", "pipeline_random_policy")}
     native = cfg.env.get("backend", "gymnasium") == "ale_vector"
     differs = differs and not native
+    # interleaved groups: each group's emulator threads (one group steps at a time) for
+    # the baseline, and all groups' threads in one env as the second, stricter one
+    groups = cfg.collector.get("interleave", 1)
+    threads = (emulator_threads(cfg.env.emulator_threads, cfg.env.num_envs // groups)
+               if native else None)
+    all_threads = native and groups > 1
     for r in range(repeats):
-        raw = (RawVectorStream(env_id, cfg.env.num_envs, r, cfg.env.emulator_threads)
+        raw = (RawVectorStream(env_id, cfg.env.num_envs, r, threads)
                if native else RawStream(env_id, cfg.env.num_envs, r, same))
-        raw_default = RawStream(env_id, cfg.env.num_envs, r, {}) if differs else None
+        raw_default = (RawStream(env_id, cfg.env.num_envs, r, {}) if differs else
+                       RawVectorStream(env_id, cfg.env.num_envs, r, threads * groups)
+                       if all_threads else None)
         pipe = PipelineStream(cfg, True, r, batches)
         rand = PipelineStream(cfg, False, r, batches)
         for _ in range(batches):
             rates["raw"].append(raw.chunk(chunk))
             rates["pipeline"].append(pipe.chunk())
             rates["pipeline_random_policy"].append(rand.chunk())
-            rates["raw_default_obs"].append(raw_default.chunk(chunk) if differs
-                                            else rates["raw"][-1])
+            rates["raw_default_obs"].append(raw_default.chunk(chunk)
+                                            if raw_default is not None else rates["raw"][-1])
         for stream in (raw, raw_default, pipe, rand):
             if stream is not None:
                 stream.close()
@@ -200,10 +223,14 @@ def measure(env_id: str, name: str, overrides: tuple, target: float, raw_steps: 
     ratio = statistics.median(paired_ratios)
     return {"env": env_id, "config": " ".join([f"recipes/trpo/{name}.yaml", *overrides]),
             "num_envs": cfg.env.num_envs, "frames_per_batch": cfg.collector.frames_per_batch,
-            "raw_steps_per_s": med["raw"], "raw_default_obs_steps_per_s": med["raw_default_obs"],
-            # None where the pipeline's frames are gymnasium's default ones (no second baseline)
+            "raw_steps_per_s": med["raw"], "emulator_threads": threads,
+            # the second baseline: gymnasium's default RGB frames where the pipeline's
+            # differ, or (interleaved groups) one env with all the groups' emulator threads
+            "second_baseline": ("gymnasium's default frames" if differs else
+                                f"{threads * groups} emulator threads" if all_threads else None),
+            "raw_default_obs_steps_per_s": med["raw_default_obs"],
             "ratio_vs_default_obs": (statistics.median(pairs("pipeline", "raw_default_obs"))
-                                     if differs else None),
+                                     if differs or all_threads else None),
             "pipeline_frames_per_s": med["pipeline"],
             "pipeline_random_policy_frames_per_s": med["pipeline_random_policy"],
             "ratio": ratio, "ratio_of_medians": med["pipeline"] / med["raw"],
@@ -261,12 +288,15 @@ def to_markdown(rows: list[dict]) -> str:
         "",
         "| env (recipe config) | envs × frames/batch | raw gymnasium steps/s (the "
         "pipeline's ALE frames) | pipeline frames/s | pipeline ÷ raw | its 95% interval "
-        "| target | met | pipeline, random policy ÷ raw | pipeline ÷ raw "
-        "with gymnasium's default frames | date, command |",
+        "| target | met | pipeline, random policy ÷ raw | pipeline ÷ a second raw "
+        "baseline: gymnasium's default frames, or all the interleaved groups' emulator "
+        "threads in one env | date, command |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         vs_default = (f"{100 * r['ratio_vs_default_obs']:.1f}%"
+                      + (f" ({r['second_baseline']}: {r['raw_default_obs_steps_per_s']:,.0f})"
+                         if (r.get("second_baseline") or "").endswith("threads") else "")
                       if r.get("ratio_vs_default_obs") is not None else "—")
         lines.append(
             f"| {r['env']} (`{r['config']}`) | {r['num_envs']} × {r['frames_per_batch']:,} "

@@ -39,6 +39,10 @@ collector:
   total_frames: 100000
   backend: local             # local (one process) | ray (TorchRL's Ray collector, sync)
   num_collectors: 2          # Ray workers when backend=ray
+  interleave: 1              # local: 1 (TorchRL's Collector) | G > 1: the copies in G envs
+                             # stepped in turn, one group's emulators running while the
+                             # policy acts on the next (InterleavedCollector; with
+                             # env.backend=ale_vector, whose step can run in C++ meanwhile)
 
 sampling: single_path        # single_path: trajectories + GAE (TorchRL collector)
                              # vine: rollout set, every action tried, short branches (TRPO §5.2)

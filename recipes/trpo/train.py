@@ -33,6 +33,7 @@ from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, Sur
 from torchrl_mirror.optim import MirrorDescent, load_optimizer_state
 from torchrl_mirror.training import (
     EvalCurve,
+    InterleavedCollector,
     RunFolder,
     Tracker,
     changed_settings,
@@ -46,6 +47,7 @@ from torchrl_mirror.training import (
     load_checkpoint,
     load_runtime_state,
     logger_options,
+    make_env_groups,
     make_evaluator,
     make_ray_collector,
     parameter_checksum,
@@ -80,6 +82,14 @@ def check_config(cfg: DictConfig) -> None:
         per_worker = cfg.env.num_envs * cfg.collector.num_collectors
         check(fpb % per_worker == 0, "collector.frames_per_batch",
               f"must be a multiple of env.num_envs × collector.num_collectors = {per_worker}")
+    interleave = cfg.collector.get("interleave", 1)
+    check(isinstance(interleave, int) and not isinstance(interleave, bool) and interleave >= 1,
+          "collector.interleave", f"must be an integer ≥ 1, got {interleave!r}")
+    if interleave > 1:
+        check(cfg.collector.backend == "local" and cfg.sampling == "single_path",
+              "collector.interleave", "needs collector.backend=local and sampling=single_path")
+        check(cfg.env.num_envs % interleave == 0, "collector.interleave",
+              f"must divide env.num_envs={cfg.env.num_envs}, got {interleave}")
     check(cfg.model.activation in ACTIVATIONS, "model.activation",
           f"one of {sorted(ACTIVATIONS)}, got {cfg.model.activation!r}")
     check(0 < cfg.loss.gamma <= 1, "loss.gamma", f"must be in (0, 1], got {cfg.loss.gamma}")
@@ -100,9 +110,12 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     torch.set_num_threads(cfg.threads)
     device = resolve_device(cfg.device)
 
-    # 1. environments: training copies, and separate evaluation copies seeded seed + 10000
-    env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device,
-                   **training_env_options(cfg))
+    # 1. environments: training copies (in collector.interleave groups, stepped in turn),
+    #    and separate evaluation copies seeded seed + 10000
+    env_groups = make_env_groups(make_env, cfg.env.id, cfg.env.num_envs,
+                                 groups=cfg.collector.get("interleave", 1), seed=cfg.seed,
+                                 device=device, **training_env_options(cfg))
+    env = env_groups[0]
     obs_dim = env.observation_spec["observation"].shape[-1]
 
     # 2. policy and value networks
@@ -179,6 +192,11 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             total_frames=cfg.collector.total_frames - frames,
             seed=cfg.seed + frames, device=device,  # workers seeded apart, resumes too
         )
+        batches = iter(collector)
+    elif len(env_groups) > 1:  # one group's emulators run while the policy acts on the next
+        collector = InterleavedCollector(
+            env_groups, actor, frames_per_batch=cfg.collector.frames_per_batch,
+            total_frames=cfg.collector.total_frames - frames)
         batches = iter(collector)
     else:
         collector = Collector(

@@ -183,11 +183,14 @@ def test_pendulum_gaussian_policy_improves(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_native_atari_backend_trains_and_resumes_with_new_episodes(tmp_path):
-    """config_atari with env.backend=ale_vector: the report's policy trains on
-    AtariVectorEnv's frames, and a resume from a checkpoint continues the networks and
-    says that the emulators start new episodes."""
+@pytest.mark.parametrize("interleave", [1, 2])
+def test_the_native_atari_backend_trains_and_resumes_with_new_episodes(tmp_path, interleave):
+    """config_atari with env.backend=ale_vector, by TorchRL's Collector or in two
+    interleaved groups: the report's policy trains on AtariVectorEnv's frames, and a
+    resume from a checkpoint continues the networks and says that the emulators start new
+    episodes."""
     tiny = ["env.backend=ale_vector", "env.emulator_threads=1", "env.num_envs=2",
+            f"collector.interleave={interleave}",
             "collector.frames_per_batch=64", "eval.interval_frames=128", "eval.episodes=1",
             "eval.max_steps=20", "optim.critic_epochs=1", "logger.backend=none",
             "checkpoint.interval=1"]
@@ -204,6 +207,15 @@ def test_the_native_atari_backend_trains_and_resumes_with_new_episodes(tmp_path)
     assert code == 0, err[-2000:]
     summary = json.loads((tmp_path / "resumed" / "summary.json").read_text())
     assert summary["frames"] == 192 and len(summary["behaviour"]) == 3
+
+
+def test_interleave_settings_are_checked():
+    assert check_config_error("trpo", "collector.interleave=3") == (
+        "collector.interleave: must divide env.num_envs=128, got 3")
+    assert check_config_error("trpo", "collector.interleave=0") == (
+        "collector.interleave: must be an integer ≥ 1, got 0")
+    assert check_config_error("trpo", "collector.interleave=2", "sampling=vine") == (
+        "collector.interleave: needs collector.backend=local and sampling=single_path")
 
 
 def test_vine_needs_the_gymnasium_backend():

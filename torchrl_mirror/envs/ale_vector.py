@@ -117,8 +117,9 @@ class AleVectorEnv(EnvBase):
     gymnasium backend's keys and specs, in one ``EnvBase`` instead of ``GymWrapper`` and
     four transforms.
 
-    Each ``step`` sends the batch's actions (one-hot → index) to the C++ emulators and
-    turns the frames into the report's observation, the flattened frame in [0, 1]:
+    Each ``step`` sends the batch's actions (one-hot → index) to the C++ emulators (or
+    receives the step :meth:`send` started) and turns the frames into the report's
+    observation, the flattened frame in [0, 1]:
 
     .. math::  o = \mathrm{vec}(X) / 255 \in [0, 1]^{h w}.
 
@@ -163,6 +164,7 @@ class AleVectorEnv(EnvBase):
                                    shape=(n,), device=device)
         self._ended = np.zeros(n, dtype=bool)  # copies the last step ended (and reset)
         self._reset_frames: torch.Tensor | None = None  # their reset frames
+        self._in_flight = False  # a step sent and not yet received
 
     def _frames(self, frames) -> torch.Tensor:
         """uint8 frames [n, 1, h, w] → float32 observations [n, h·w] in [0, 1]."""
@@ -172,12 +174,30 @@ class AleVectorEnv(EnvBase):
     def _flags(self, values: np.ndarray) -> torch.Tensor:
         return torch.from_numpy(values).reshape(self.batch_size[0], 1).to(self.device)
 
+    def send(self, tensordict: TensorDictBase) -> None:
+        """Start the step of ``tensordict["action"]`` in the C++ emulators and return at
+        once; the next ``step`` of the same tensordict receives it. Lets a collector
+        overlap the emulators with other work
+        (:class:`~torchrl_mirror.training.InterleavedCollector`)."""
+        if self._in_flight:
+            raise RuntimeError("AleVectorEnv.send: a step is already in flight; step() "
+                               "receives it first")
+        self.vector.send(tensordict.get("action").argmax(-1).cpu().numpy())
+        self._in_flight = True
+
+    def _not_in_flight(self, what: str) -> None:
+        if self._in_flight:
+            raise RuntimeError(f"AleVectorEnv.{what}: a step sent with send() is still in "
+                               "flight; step() receives it first")
+
     def _set_seed(self, seed: int | None) -> None:
+        self._not_in_flight("set_seed")
         self.vector.reset(seed=seed)
         self._ended[:] = False
         self._reset_frames = None
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        self._not_in_flight("reset")
         mask = None if tensordict is None else tensordict.get("_reset", None)
         if mask is None or self._reset_frames is None:
             frames, _ = self.vector.reset()
@@ -197,8 +217,10 @@ class AleVectorEnv(EnvBase):
                           batch_size=self.batch_size, device=self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get("action").argmax(-1).cpu().numpy()
-        frames, reward, terminated, truncated, info = self.vector.step(action)
+        if not self._in_flight:
+            self.send(tensordict)
+        frames, reward, terminated, truncated, info = self.vector.recv()
+        self._in_flight = False
         self._ended = terminated | truncated
         if self._ended.any():
             self._reset_frames = self._frames(frames)

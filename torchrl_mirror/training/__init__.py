@@ -34,6 +34,7 @@ from torchrl_mirror.training.evaluation import (
     exact_average_reward,
     make_evaluator,
 )
+from torchrl_mirror.training.interleaved_collector import InterleavedCollector, make_env_groups
 from torchrl_mirror.training.ray_collector import make_ray_collector
 from torchrl_mirror.training.resume import (
     collector_state,
@@ -62,6 +63,8 @@ __all__ = [
     "hydra_main",
     "check_types",
     "make_ray_collector",
+    "InterleavedCollector",
+    "make_env_groups",
     "RunFolder",
     "save_checkpoint",
     "load_checkpoint",

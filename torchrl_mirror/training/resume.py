@@ -87,7 +87,10 @@ def _carrier_name(collector) -> str:
 
 def collector_state(collector) -> dict[str, Any]:
     """A single-process collector's runtime state: its env's simulators and the
-    tensordict of the step it will act on next (a copy)."""
+    tensordict of the step it will act on next (a copy). A collector with its own
+    ``collector_state()`` (:class:`~torchrl_mirror.training.InterleavedCollector`) gives it."""
+    if hasattr(collector, "collector_state"):
+        return collector.collector_state()
     carrier = getattr(collector, _carrier_name(collector))
     state = {"env": env_state(collector.env),  # the step as nested dicts of CPU tensors
              "carrier": carrier.clone().to("cpu").to_dict(),
@@ -102,7 +105,10 @@ def load_collector_state(collector, state: dict[str, Any]) -> None:
     env state holds no simulators (an ``AtariVectorEnv``, see
     :func:`~torchrl_mirror.envs.is_restorable`), the collector keeps its own
     freshly reset step instead: the emulators start new episodes, so the resume is not
-    exact."""
+    exact. A collector with its own ``load_collector_state`` loads it."""
+    if hasattr(collector, "load_collector_state"):
+        collector.load_collector_state(state)
+        return
     name = _carrier_name(collector)
     from tensordict import TensorDict
 
