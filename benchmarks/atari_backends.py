@@ -4,14 +4,17 @@
     bash .ci/venv python benchmarks/atari_backends.py --rounds 1 --batches 2   # a smoke run
 
 Runs ``recipes/trpo/train.py --config-name config_atari`` (the report's setup: 8 copies,
-4,096-frame batches, the 64-unit policy) with ``env.backend=gymnasium`` and with
-``env.backend=ale_vector``, alternating, ``--rounds`` times each, every run
+4,096-frame batches, the 64-unit policy) with ``env.backend=gymnasium``, with
+``env.backend=ale_vector`` and with ``env.backend=ale_vector collector.interleave=2`` (two
+groups of copies stepped in turn, ``torchrl_mirror.training.InterleavedCollector``),
+alternating, ``--rounds`` times each, every run
 ``--batches`` TRPO iterations long, one torch thread (``threads=1``; ``ale_vector``'s
-emulator threads follow ``env.emulator_threads``, default 0: one per core but one). Each pair of
-runs is seconds apart, so the ratio ale_vector ÷ gymnasium of one round cancels most of
-a shared machine's drift; the reported ratio is the median over rounds. frames/s is the
-recipe's own (summary.json: training time, evaluation excluded); evaluation is limited to
-the first and last (2 episodes, 200 steps) so the runs time the training loop.
+emulator threads follow ``env.emulator_threads``, default 0: one per core but one, per
+group). The runs of a round are seconds apart, so a ratio ÷ gymnasium within one round
+cancels most of a shared machine's drift; the reported ratios are medians over rounds.
+frames/s is the recipe's own (summary.json: training time, evaluation excluded);
+evaluation is limited to the first and last (2 episodes, 200 steps) so the runs time the
+training loop.
 
 Writes atari_backends.json (with the commit and command) into --out (default
 benchmarks/results). Reported, never asserted.
@@ -33,7 +36,11 @@ sys.path.insert(0, str(Path(__file__).parent))
 from protocol import recipe_summary, recorded_command  # noqa: E402
 from run import git_commit  # noqa: E402
 
-BACKENDS = ("gymnasium", "ale_vector")
+BACKENDS = {  # name → the recipe overrides that select it
+    "gymnasium": ["env.backend=gymnasium"],
+    "ale_vector": ["env.backend=ale_vector"],
+    "ale_vector_interleave2": ["env.backend=ale_vector", "collector.interleave=2"],
+}
 
 
 def train_fps(backend: str, batches: int, seed: int, extra: list[str]) -> dict:
@@ -41,7 +48,7 @@ def train_fps(backend: str, batches: int, seed: int, extra: list[str]) -> dict:
     frames = 4096 * batches
     summary = recipe_summary(
         ROOT / "recipes" / "trpo" / "train.py",
-        ["--config-name", "config_atari", f"env.backend={backend}", f"seed={seed}",
+        ["--config-name", "config_atari", *BACKENDS[backend], f"seed={seed}",
          "threads=1", f"collector.total_frames={frames}", f"eval.interval_frames={frames}",
          "eval.episodes=2", "eval.max_steps=200", "logger.backend=none",
          "checkpoint.interval=0", *extra], cwd=ROOT, label=backend)
@@ -63,7 +70,9 @@ def main(argv=None) -> dict:
             runs.append(train_fps(backend, args.batches, r, args.overrides))
             print(f"round {r}: {backend} {runs[-1]['fps']:,.0f} frames/s", flush=True)
     fps = {b: [x["fps"] for x in runs if x["backend"] == b] for b in BACKENDS}
-    paired = [a / g for a, g in zip(fps["ale_vector"], fps["gymnasium"], strict=True)]
+    ratios = {b: [a / g for a, g in zip(fps[b], fps["gymnasium"], strict=True)]
+              for b in BACKENDS if b != "gymnasium"}
+    paired = ratios["ale_vector"]
     result = {"commit": stamp, "date": str(date.today()),
               "machine": f"{os.cpu_count()} cores, {platform.machine()}",
               "command": recorded_command("atari_backends.py",
@@ -71,12 +80,14 @@ def main(argv=None) -> dict:
               "config": "recipes/trpo/config_atari.yaml", "batches_per_run": args.batches,
               "median_fps": {b: statistics.median(v) for b, v in fps.items()},
               "paired_ratios": paired, "median_ratio": statistics.median(paired),
+              "median_ratios": {b: statistics.median(v) for b, v in ratios.items()},
               "runs": runs}
     if (now := git_commit(args.out)) != stamp:
         result["note"] = f"HEAD moved during the runs (now {now})"
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "atari_backends.json").write_text(json.dumps(result, indent=1) + "\n")
-    print(f"ale_vector ÷ gymnasium: {result['median_ratio']:.2f} (median of {paired})")
+    for b, v in ratios.items():
+        print(f"{b} ÷ gymnasium: {statistics.median(v):.2f} (median of {v})")
     return result
 
 
