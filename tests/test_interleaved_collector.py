@@ -1,0 +1,128 @@
+"""InterleavedCollector against TorchRL's Collector: the same per-copy transitions (a
+deterministic policy, groups seeded as one env's copies), the same keys and layout,
+nothing in flight between batches, an exact resume, and bad settings named."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from torchrl.collectors import Collector
+from torchrl.envs.utils import ExplorationType
+
+from torchrl_mirror.envs import make_env
+from torchrl_mirror.models import make_actor
+from torchrl_mirror.training import (
+    InterleavedCollector,
+    collector_state,
+    load_collector_state,
+    make_env_groups,
+)
+
+ATARI = {"backend": "ale_vector", "emulator_threads": 1}
+DETERMINISTIC = ExplorationType.DETERMINISTIC
+
+
+def _reference(env_id: str, num_envs: int, actor, fpb: int, batches: int, **options):
+    env = make_env(env_id, num_envs, seed=3, **options)
+    collector = Collector(env, actor, frames_per_batch=fpb, total_frames=fpb * batches,
+                          exploration_type=DETERMINISTIC, track_traj_ids=False,
+                          auto_register_policy_transforms=False)
+    out = [batch.clone() for batch in collector]
+    collector.shutdown()
+    return out
+
+
+def _actor(env, hidden=(16,), gain=1.0):
+    """The recipes' actor; ``gain`` scales its weights, so that its mode action changes
+    with small changes of the frame (a Breakout policy that serves the ball)."""
+    torch.manual_seed(0)
+    actor = make_actor(env.observation_spec["observation"].shape[-1],
+                       env.action_spec_unbatched, hidden=hidden)
+    with torch.no_grad():
+        for parameter in actor.parameters():
+            parameter.mul_(gain)
+    return actor
+
+
+@pytest.mark.parametrize(("env_id", "options", "fpb", "gain"), [
+    ("ALE/Breakout-v5", ATARI, 4 * 200, 30.0),  # AleVectorEnv.send: the overlapping path
+    ("CartPole-v1", {}, 4 * 64, 1.0),            # a gymnasium env without send: no overlap
+])
+def test_per_copy_transitions_are_the_collectors(env_id, options, fpb, gain):
+    """Two groups of two copies, seeded as one four-copy env's copies, under a
+    deterministic policy: every key of every step equals TorchRL's Collector's on the
+    four-copy env, episode ends and resets included (Breakout's sticky actions too)."""
+    groups = make_env_groups(make_env, env_id, 4, groups=2, seed=3, **options)
+    actor = _actor(groups[0], gain=gain)
+    reference = _reference(env_id, 4, actor, fpb, 2, **options)
+    collector = InterleavedCollector(groups, actor, frames_per_batch=fpb,
+                                     total_frames=2 * fpb, exploration_type=DETERMINISTIC)
+    batches = list(collector)
+    assert len(batches) == 2
+    for got, want in zip(batches, reference, strict=True):
+        assert got.shape == want.shape == (4, fpb // 4)
+        assert set(got.keys(True, True)) == set(want.keys(True, True))
+        for key in want.keys(True, True):
+            assert torch.equal(got[key], want[key]), key
+    assert sum(int(b["next", "done"].sum()) for b in batches) >= 1  # resets were crossed
+    collector.shutdown()
+
+
+def test_no_step_is_in_flight_between_batches():
+    """On-policy: each batch ends with every group's step received, so the update sees
+    the last frames and the next batch acts with the updated policy."""
+    groups = make_env_groups(make_env, "ALE/Breakout-v5", 4, groups=2, seed=0, **ATARI)
+    collector = InterleavedCollector(groups, _actor(groups[0]), frames_per_batch=32,
+                                     total_frames=64)
+    for _ in collector:
+        assert not any(env.base_env._in_flight for env in groups)
+    collector.shutdown()
+
+
+def test_a_resume_continues_the_same_steps():
+    """collector_state after one batch, loaded into a new collector built the same way:
+    its next batch equals the original's (gymnasium envs restore exactly)."""
+    def build():
+        groups = make_env_groups(make_env, "CartPole-v1", 4, groups=2, seed=1)
+        return InterleavedCollector(groups, actor, frames_per_batch=64, total_frames=128,
+                                    exploration_type=DETERMINISTIC)
+
+    actor = _actor(make_env("CartPole-v1", 1))
+    collector = build()
+    batches = iter(collector)
+    next(batches)
+    state = collector_state(collector)
+    expected = next(batches)
+    resumed = build()
+    load_collector_state(resumed, state)
+    got = next(iter(resumed))
+    for key in expected.keys(True, True):
+        assert torch.equal(got[key], expected[key]), key
+    with pytest.raises(ValueError, match="the saved collector had 2 env groups, this one "
+                                         "has 1"):
+        load_collector_state(InterleavedCollector(
+            make_env_groups(make_env, "CartPole-v1", 4, groups=1, seed=1), actor,
+            frames_per_batch=64, total_frames=64), state)
+
+
+def test_a_step_in_flight_must_be_received_first():
+    env = make_env("ALE/Breakout-v5", 2, seed=0, **ATARI)
+    td = env.rand_action(env.reset())
+    env.base_env.send(td)
+    with pytest.raises(RuntimeError, match="AleVectorEnv.send: a step is already in flight"):
+        env.base_env.send(td)
+    with pytest.raises(RuntimeError, match="AleVectorEnv.reset: a step sent with send"):
+        env.reset()
+    assert env.step(td)["next", "observation"].shape == (2, 4096)
+    env.reset()  # received: resets again
+
+
+def test_bad_settings_are_named():
+    with pytest.raises(ValueError, match="collector.interleave=3 must divide env.num_envs=4"):
+        make_env_groups(make_env, "CartPole-v1", 4, groups=3, seed=0)
+    with pytest.raises(ValueError, match=r"collector.interleave must be an integer ≥ 1, got 0"):
+        make_env_groups(make_env, "CartPole-v1", 4, groups=0, seed=0)
+    groups = make_env_groups(make_env, "CartPole-v1", 4, groups=2, seed=0)
+    with pytest.raises(ValueError, match="collector.frames_per_batch=10 must be a multiple "
+                                         "of env.num_envs=4"):
+        InterleavedCollector(groups, _actor(groups[0]), frames_per_batch=10, total_frames=10)
