@@ -186,6 +186,22 @@ def test_collection_ceiling_reports_ratios(tmp_path):
     assert f"commit {saved[0]['commit'][:12]}, " in md
 
 
+@pytest.mark.slow
+def test_collection_ceiling_measures_interleaved_groups_against_both_baselines(tmp_path):
+    """collector.interleave=2 on Breakout: the baseline steps with one group's emulator
+    threads, the second one with both groups' threads in one env."""
+    (row,) = collection_ceiling.main(["--envs", "ALE/Breakout-v5", "--only",
+                                      "collector.interleave=2", "--quick", "--out",
+                                      str(tmp_path)])
+    assert row["config"].endswith("env.backend=ale_vector collector.interleave=2")
+    threads = row["emulator_threads"]  # one group's: one per core but one, ≤ 4 copies
+    assert 1 <= threads <= 4 and row["second_baseline"] == f"{2 * threads} emulator threads"
+    assert row["ratio_vs_default_obs"] == pytest.approx(
+        row["samples"]["pipeline"][0] / row["samples"]["raw_default_obs"][0])
+    md = (tmp_path / "collection_ceiling.md").read_text()
+    assert f"({2 * threads} emulator threads: " in md
+
+
 def test_collection_ceiling_only_names_a_case_that_does_not_exist(capsys):
     with pytest.raises(SystemExit):
         collection_ceiling.main(["--envs", "CartPole-v1", "--only", "env.backend=ale_vector"])
