@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import pytest
 import torch
+from tensordict import TensorDict
 from torchrl.collectors import Collector
-from torchrl.envs.utils import ExplorationType
+from torchrl.envs import Transform
+from torchrl.envs.utils import ExplorationType, RandomPolicy
 
 from torchrl_mirror.envs import make_env
 from torchrl_mirror.models import make_actor
@@ -117,12 +119,87 @@ def test_a_step_in_flight_must_be_received_first():
     env.reset()  # received: resets again
 
 
+class _Roll(Transform):
+    """An inverse action transform: the env steps the policy's one-hot rolled by one."""
+
+    def __init__(self):
+        super().__init__(in_keys_inv=["action"], out_keys_inv=["action"])
+
+    def _inv_apply_transform(self, action):
+        return action.roll(1, -1)
+
+
+def test_inverse_action_transforms_apply_before_the_step_is_sent():
+    """A TransformedEnv's inverse transforms act on the action that send() starts, as
+    TransformedEnv.step would apply them: the same transitions as TorchRL's Collector."""
+    def roll(env):
+        env.append_transform(_Roll())  # after RewardSum, in the same TransformedEnv
+        return env
+
+    groups = [roll(env) for env in make_env_groups(make_env, "ALE/Breakout-v5", 4, groups=2,
+                                                    seed=3, **ATARI)]
+    actor = _actor(groups[0], gain=30.0)
+    env = roll(make_env("ALE/Breakout-v5", 4, seed=3, **ATARI))
+    want = next(iter(Collector(env, actor, frames_per_batch=400, total_frames=400,
+                               exploration_type=DETERMINISTIC, track_traj_ids=False,
+                               auto_register_policy_transforms=False)))
+    got = next(iter(InterleavedCollector(groups, actor, frames_per_batch=400,
+                                         total_frames=400, exploration_type=DETERMINISTIC)))
+    for key in (("next", "observation"), ("next", "reward"), ("next", "episode_reward")):
+        assert torch.equal(got[key], want[key]), key
+
+
+def test_a_policy_that_returns_a_new_tensordict_keeps_the_carriers_keys():
+    """As TorchRL's Collector merges a policy's output into the step it acts on."""
+    groups = make_env_groups(make_env, "CartPole-v1", 4, groups=2, seed=0)
+    spec = groups[0].full_action_spec
+
+    def policy(td):
+        return TensorDict(action=spec.rand()["action"], batch_size=td.batch_size)
+
+    batch = next(iter(InterleavedCollector(groups, policy, frames_per_batch=256,
+                                           total_frames=256)))
+    assert {"observation", "episode_reward", "done", "action"} <= set(batch.keys())
+    ended = batch["next", "done"].squeeze(-1)
+    assert ended.any() and (batch["next", "episode_reward"][ended] > 1).all()
+
+
+def test_a_wrapper_that_forwards_send_is_stepped_without_overlap():
+    """GymWrapper forwards attributes to the gymnasium env (AtariVectorEnv has a send of
+    its own): only a class that defines send is sent to."""
+    from torchrl.envs import GymWrapper
+
+    from torchrl_mirror.envs.ale_vector import v5_vector_settings
+
+    ale_py = pytest.importorskip("ale_py.vector_env")
+    groups = [GymWrapper(ale_py.AtariVectorEnv("breakout", 2, num_threads=1,
+                                               **v5_vector_settings(4, 0.25, 64)))
+              for _ in range(2)]
+    batch = next(iter(InterleavedCollector(groups, RandomPolicy(groups[0].full_action_spec),
+                                           frames_per_batch=16, total_frames=16)))
+    assert batch.shape == (4, 4)
+
+
 def test_bad_settings_are_named():
-    with pytest.raises(ValueError, match="collector.interleave=3 must divide env.num_envs=4"):
+    with pytest.raises(ValueError, match=r"make_env_groups: groups=3 \(collector.interleave\) "
+                                         "must divide num_envs=4"):
         make_env_groups(make_env, "CartPole-v1", 4, groups=3, seed=0)
-    with pytest.raises(ValueError, match=r"collector.interleave must be an integer ≥ 1, got 0"):
+    with pytest.raises(ValueError, match=r"groups \(collector.interleave\) must be an integer "
+                                         "≥ 1, got 0"):
         make_env_groups(make_env, "CartPole-v1", 4, groups=0, seed=0)
     groups = make_env_groups(make_env, "CartPole-v1", 4, groups=2, seed=0)
-    with pytest.raises(ValueError, match="collector.frames_per_batch=10 must be a multiple "
-                                         "of env.num_envs=4"):
-        InterleavedCollector(groups, _actor(groups[0]), frames_per_batch=10, total_frames=10)
+    actor = _actor(groups[0])
+    for fpb in (10, 0):
+        with pytest.raises(ValueError, match=f"collector.frames_per_batch={fpb} must be a "
+                                             "positive multiple of env.num_envs=4"):
+            InterleavedCollector(groups, actor, frames_per_batch=fpb, total_frames=10)
+    with pytest.raises(ValueError, match=r"collector.total_frames must be ≥ 1 \(or -1: "
+                                         r"endless\), got -2"):
+        InterleavedCollector(groups, actor, frames_per_batch=8, total_frames=-2)
+    with pytest.raises(ValueError, match="env_groups must be a non-empty list of envs, got "
+                                         "TransformedEnv"):
+        InterleavedCollector(groups[0], actor, frames_per_batch=8, total_frames=8)
+    endless = iter(InterleavedCollector(groups, actor, frames_per_batch=8, total_frames=-1))
+    assert [next(endless).shape for _ in range(3)] == [(4, 2)] * 3
+    unseeded = make_env_groups(make_env, "CartPole-v1", 4, groups=2, seed=None)
+    assert len(unseeded) == 2

@@ -170,19 +170,52 @@ def test_ale_vector_env_gives_gymwrappers_transitions_bit_for_bit():
 
 
 def test_a_reset_mask_resets_only_the_copies_it_names():
-    """A partial reset of a copy that did not end resets its emulator (its reset frame)
-    and leaves the others' frames as they are; a reset without a mask resets all."""
-    env = make_env(BREAKOUT, 2, seed=0, backend="ale_vector", emulator_threads=1)
+    """A partial reset of a copy that did not end (here before any copy has ended) resets
+    that copy's emulator to its reset frame and leaves the others' emulators alone: after
+    it, the other copy goes on step for step as in an env that was not reset."""
+    env, twin = (make_env(BREAKOUT, 2, seed=0, backend="ale_vector", emulator_threads=1,
+                          repeat_action_probability=0.0) for _ in range(2))
     start = env.reset()["observation"].clone()
-    td = env.rollout(40, break_when_any_done=False)
-    moved = td[:, -1]["next", "observation"]
-    assert not torch.equal(moved[0], start[0]) and not torch.equal(moved[1], start[1])
-    partial = td[:, -1]["next"].clone()
+    twin.reset()
+    generator = torch.Generator().manual_seed(5)
+
+    def actions():
+        return torch.nn.functional.one_hot(torch.randint(4, (2,), generator=generator), 4)
+
+    td, td_twin = env.reset(), twin.reset()
+    for _ in range(40):
+        action = actions()
+        td["action"], td_twin["action"] = action, action.clone()
+        _, td = env.step_and_maybe_reset(td)
+        _, td_twin = twin.step_and_maybe_reset(td_twin)
+    assert not torch.equal(td["observation"][1], start[1])
+    partial = td.clone()
     partial["_reset"] = torch.tensor([[False], [True]])
-    after = env.reset(partial)
-    assert torch.equal(after["observation"][0], moved[0])
-    torch.testing.assert_close(after["observation"][1], start[1])  # Breakout's reset frame
+    td = env.reset(partial)
+    assert torch.equal(td["observation"][0], td_twin["observation"][0])
+    torch.testing.assert_close(td["observation"][1], start[1])  # Breakout's reset frame
+    for _ in range(30):
+        action = actions()
+        td["action"], td_twin["action"] = action, action.clone()
+        out, td = env.step_and_maybe_reset(td)
+        out_twin, td_twin = twin.step_and_maybe_reset(td_twin)
+        assert torch.equal(out["next", "observation"][0], out_twin["next", "observation"][0])
     assert env.reset()["observation"].shape == (2, 4096)
+
+
+def test_bounds_normalization_goes_before_the_reward_sum():
+    env = make_env(BREAKOUT, 2, seed=0, backend="ale_vector", emulator_threads=1,
+                   normalize="bounds")
+    observation = env.rollout(3)["next", "observation"]
+    assert observation.min() >= -1 and observation.max() <= 1
+    assert type(env.transform[-1]).__name__ == "RewardSum"
+
+
+def test_the_frame_size_must_be_the_emulators():
+    vector = AtariVectorEnv("breakout", 1, num_threads=1, **v5_vector_settings(4, 0.25, 84))
+    with pytest.raises(ValueError, match=r"AleVectorEnv: image_size=64 but the AtariVectorEnv "
+                                         r"renders \(1, 84, 84\) frames"):
+        AleVectorEnv(vector, image_size=64)
 
 
 def test_ale_vector_env_needs_the_same_step_autoreset():

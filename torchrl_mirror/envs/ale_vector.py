@@ -60,7 +60,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, OneHot, Unbounded
-from torchrl.envs import EnvBase, RewardSum, TransformedEnv
+from torchrl.envs import Compose, EnvBase, RewardSum, TransformedEnv
 
 __all__ = ["ATARI_BACKENDS", "NOT_RESTORABLE", "AleVectorEnv", "ale_game", "emulator_threads",
            "make_ale_vector_env", "v5_vector_settings"]
@@ -147,6 +147,11 @@ class AleVectorEnv(EnvBase):
                 str(getattr(vector.autoreset_mode, "value", vector.autoreset_mode)) != "SameStep":
             raise ValueError("AleVectorEnv: the AtariVectorEnv must autoreset SameStep "
                              f"(v5_vector_settings), got {vector.autoreset_mode!r}")
+        frame = tuple(vector.single_observation_space.shape)
+        if frame != (1, image_size, image_size):
+            raise ValueError(f"AleVectorEnv: image_size={image_size} but the AtariVectorEnv "
+                             f"renders {frame} frames (one grayscale frame of image_size², "
+                             "v5_vector_settings)")
         n = vector.num_envs
         super().__init__(batch_size=torch.Size([n]), device=device)
         self.vector = vector
@@ -165,6 +170,7 @@ class AleVectorEnv(EnvBase):
         self._ended = np.zeros(n, dtype=bool)  # copies the last step ended (and reset)
         self._reset_frames: torch.Tensor | None = None  # their reset frames
         self._in_flight = False  # a step sent and not yet received
+        self._started = False  # a full reset has happened (ale-py's partial resets need one)
 
     def _frames(self, frames) -> torch.Tensor:
         """uint8 frames [n, 1, h, w] → float32 observations [n, h·w] in [0, 1]."""
@@ -176,9 +182,10 @@ class AleVectorEnv(EnvBase):
 
     def send(self, tensordict: TensorDictBase) -> None:
         """Start the step of ``tensordict["action"]`` in the C++ emulators and return at
-        once; the next ``step`` of the same tensordict receives it. Lets a collector
-        overlap the emulators with other work
-        (:class:`~torchrl_mirror.training.InterleavedCollector`)."""
+        once; the next ``step`` receives it (and does not read its own tensordict's action:
+        pass the same one). Lets a collector overlap the emulators with other work
+        (:class:`~torchrl_mirror.training.InterleavedCollector`, which applies a
+        ``TransformedEnv``'s inverse transforms first)."""
         if self._in_flight:
             raise RuntimeError("AleVectorEnv.send: a step is already in flight; step() "
                                "receives it first")
@@ -193,23 +200,28 @@ class AleVectorEnv(EnvBase):
     def _set_seed(self, seed: int | None) -> None:
         self._not_in_flight("set_seed")
         self.vector.reset(seed=seed)
+        self._started = True
         self._ended[:] = False
         self._reset_frames = None
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         self._not_in_flight("reset")
         mask = None if tensordict is None else tensordict.get("_reset", None)
-        if mask is None or self._reset_frames is None:
+        if mask is None or not self._started:
             frames, _ = self.vector.reset()
             observation = self._frames(frames)
             self._ended[:] = False
+            self._started = True
         else:
             mask = mask.reshape(-1).cpu().numpy()
-            observation = self._reset_frames
             fresh = mask & ~self._ended  # asked to reset without having ended: reset now
-            if fresh.any():
+            observation = self._reset_frames
+            if fresh.any() or observation is None:
+                # ale-py resets only the masked copies and reports the others' frames
                 frames, _ = self.vector.reset(options={"reset_mask": fresh})
-                observation = torch.where(self._flags(fresh), self._frames(frames), observation)
+                current = self._frames(frames)
+                observation = (current if observation is None else
+                               torch.where(self._flags(fresh), current, observation))
             self._ended &= ~mask
         false = torch.zeros(self.batch_size[0], 1, dtype=torch.bool, device=self.device)
         return TensorDict({"observation": observation, "done": false,
@@ -251,7 +263,7 @@ def make_ale_vector_env(env_id: str, num_envs: int, seed: int | None = None,
                             num_threads=emulator_threads(threads, num_envs),
                             **v5_vector_settings(frame_skip, repeat_action_probability,
                                                  image_size))
-    env = TransformedEnv(AleVectorEnv(vector, image_size, device=device), RewardSum())
+    env = TransformedEnv(AleVectorEnv(vector, image_size, device=device), Compose(RewardSum()))
     if seed is not None:
         env.set_seed(seed)
     return env

@@ -17,14 +17,16 @@ So while group g + 1's emulators run, the main thread does group g's bookkeeping
 group g + 1's policy. Every action is drawn by the policy as it is when the batch
 starts, and each batch ends with every group received: the batches are on-policy,
 exactly as the ``Collector``'s (no step is in flight across an update). Per copy the
-transitions are the ones a single env of all copies would give, if the groups are
-seeded as its copies would be (:func:`make_env_groups`: group g's copy i gets seed
+transitions are the ones a single env of all copies would give under a deterministic
+policy (a stochastic one draws its samples in another order), if the groups are seeded
+as its copies would be (:func:`make_env_groups`: group g's copy i gets seed
 ``seed + g·n/G + i``, as ``AtariVectorEnv`` seeds copy ``g·n/G + i``).
 
 A batch is a TensorDict of shape ``[num_envs, frames_per_batch / num_envs]`` with the
-``Collector``'s keys (the policy's outputs, ``"next"``), the groups' copies concatenated
-along the first dimension in group order. An env without ``send`` works too (each
-group's step then runs when it is received), without the overlap.
+keys of ``Collector(track_traj_ids=False)`` (the policy's outputs, ``"next"``), the
+groups' copies concatenated along the first dimension in group order. An env without
+``send`` works too (each group's step then runs when it is received), without the
+overlap.
 
 Example:
     >>> from torchrl_mirror.envs import make_env
@@ -47,7 +49,7 @@ from typing import Any
 
 import torch
 from tensordict import TensorDict, TensorDictBase
-from torchrl.envs import EnvBase
+from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_mirror.envs.snapshot import env_state, is_restorable, load_env_state
@@ -56,25 +58,30 @@ __all__ = ["InterleavedCollector", "make_env_groups"]
 
 
 def make_env_groups(make_env: Callable[..., EnvBase], env_id: str, num_envs: int, *,
-                    groups: int, seed: int, **options) -> list[EnvBase]:
+                    groups: int, seed: int | None, **options) -> list[EnvBase]:
     """``groups`` envs of ``num_envs / groups`` copies each, group g seeded
     ``seed + g · num_envs / groups`` (so copy k of the whole gets the seed a single
-    ``num_envs``-copy env gives it); ``options`` go to every ``make_env`` call."""
+    ``num_envs``-copy env gives it; ``None`` leaves them unseeded); ``options`` go to
+    every ``make_env`` call."""
     if not isinstance(groups, int) or isinstance(groups, bool) or groups < 1:
-        raise ValueError(f"collector.interleave must be an integer ≥ 1, got {groups!r}")
+        raise ValueError(f"make_env_groups: groups (collector.interleave) must be an integer "
+                         f"≥ 1, got {groups!r}")
     if num_envs % groups:
-        raise ValueError(f"collector.interleave={groups} must divide env.num_envs={num_envs}")
+        raise ValueError(f"make_env_groups: groups={groups} (collector.interleave) must divide "
+                         f"num_envs={num_envs}")
     per_group = num_envs // groups
-    return [make_env(env_id, per_group, seed=seed + g * per_group, **options)
-            for g in range(groups)]
+    return [make_env(env_id, per_group, seed=None if seed is None else seed + g * per_group,
+                     **options) for g in range(groups)]
 
 
 def _start(env: EnvBase, tensordict: TensorDictBase) -> None:
-    """Begin the step of ``tensordict``'s action if the base env can (``send``)."""
-    base = env.base_env if hasattr(env, "base_env") else env
-    send = getattr(base, "send", None)
-    if send is not None:
-        send(tensordict)
+    """Begin the step of ``tensordict``'s action if the base env's class can (``send``),
+    through the inverse transforms ``TransformedEnv.step`` would apply to it."""
+    while isinstance(env, TransformedEnv):
+        tensordict = env.transform.inv(tensordict.clone(False))
+        env = env.base_env
+    if callable(getattr(type(env), "send", None)):  # not an attribute a wrapper forwards
+        env.send(tensordict)
 
 
 class InterleavedCollector:
@@ -86,16 +93,20 @@ class InterleavedCollector:
     def __init__(self, env_groups: Sequence[EnvBase], policy: Callable, *,
                  frames_per_batch: int, total_frames: int,
                  exploration_type: ExplorationType = ExplorationType.RANDOM):
-        if len(env_groups) < 1:
-            raise ValueError("InterleavedCollector: no env groups")
+        if isinstance(env_groups, EnvBase) or len(env_groups) < 1:
+            raise ValueError("InterleavedCollector: env_groups must be a non-empty list of "
+                             f"envs, got {type(env_groups).__name__}")
         specs = {str(env.full_action_spec_unbatched) for env in env_groups}
         if len(specs) > 1:
             raise ValueError("InterleavedCollector: the env groups' action specs differ")
         self.env_groups = list(env_groups)
         self.num_envs = sum(env.batch_size.numel() for env in self.env_groups)
-        if frames_per_batch % self.num_envs:
+        if frames_per_batch < 1 or frames_per_batch % self.num_envs:
             raise ValueError(f"collector.frames_per_batch={frames_per_batch} must be a "
-                             f"multiple of env.num_envs={self.num_envs}")
+                             f"positive multiple of env.num_envs={self.num_envs}")
+        if total_frames < 1 and total_frames != -1:
+            raise ValueError(f"collector.total_frames must be ≥ 1 (or -1: endless), got "
+                             f"{total_frames}")
         self.policy = policy
         self.frames_per_batch = frames_per_batch
         self.total_frames = total_frames
@@ -107,7 +118,9 @@ class InterleavedCollector:
     @torch.no_grad()
     def _act(self, g: int) -> None:
         with set_exploration_type(self.exploration_type):
-            self._current[g] = self.policy(self._current[g])
+            out = self.policy(self._current[g])
+        if out is not self._current[g]:  # a policy that returns a new tensordict
+            self._current[g].update(out)
         _start(self.env_groups[g], self._current[g])
 
     @torch.no_grad()
@@ -127,7 +140,7 @@ class InterleavedCollector:
         return torch.cat([torch.stack(group, dim=1) for group in rows], dim=0)
 
     def __iter__(self) -> Iterator[TensorDictBase]:
-        while self._frames < self.total_frames:
+        while self.total_frames == -1 or self._frames < self.total_frames:
             batch = self._batch()
             self._frames += batch.numel()
             yield batch
