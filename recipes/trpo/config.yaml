@@ -4,8 +4,9 @@
 
 defaults:
   - _self_
-  - env: cartpole   # env=acrobot|breakout|cartpole|pendulum|minatar_breakout (each group
-                    # sets its env's tuned settings over this file's base values)
+  - env: cartpole   # env=acrobot|breakout|breakout_native|cartpole|pendulum|
+                    # minatar_breakout (each group sets its env's tuned settings over
+                    # this file's base values)
   - preset: none   # preset=fast|sample_efficient|none
   - override hydra/launcher: joblib  # --multirun: parallel jobs, one per core
 

@@ -14,7 +14,9 @@ from omegaconf import OmegaConf
 from recipe_cli import (
     assert_one_line_error,
     check_config_error,
+    compose,
     options_first,
+    recipe,
     run_in_process,
 )
 
@@ -207,6 +209,14 @@ def test_the_native_atari_backend_trains_and_resumes_with_new_episodes(tmp_path,
     assert code == 0, err[-2000:]
     summary = json.loads((tmp_path / "resumed" / "summary.json").read_text())
     assert summary["frames"] == 192 and len(summary["behaviour"]) == 3
+
+
+def test_breakout_native_is_the_reports_setup_on_the_interleaved_native_backend():
+    native, report = compose("trpo", "env=breakout_native"), compose("trpo", "env=breakout")
+    assert native.env.backend == "ale_vector" and native.collector.interleave == 2
+    native.env.backend, native.collector.interleave = "gymnasium", 1
+    assert native == report  # nothing else differs from env=breakout
+    recipe("trpo").check_config(compose("trpo", "env=breakout_native"))
 
 
 def test_interleave_settings_are_checked():
