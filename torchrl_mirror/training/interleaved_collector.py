@@ -36,8 +36,10 @@ Example:
     >>> actor = make_actor(4096, groups[0].action_spec_unbatched, hidden=(64,))
     >>> collector = InterleavedCollector(groups, actor, frames_per_batch=64,
     ...                                  total_frames=128)
-    >>> [batch.shape for batch in collector]
-    [torch.Size([4, 16]), torch.Size([4, 16])]
+    >>> for batch in collector:
+    ...     print(tuple(batch.shape))
+    (4, 16)
+    (4, 16)
     >>> collector.shutdown()
 """
 
