@@ -195,7 +195,7 @@ def test_collection_ceiling_measures_interleaved_groups_against_both_baselines(t
                                       str(tmp_path)])
     assert row["config"].endswith("env.backend=ale_vector collector.interleave=2")
     threads = row["emulator_threads"]  # one group's: one per core but one, ≤ 4 copies
-    assert 1 <= threads <= 4 and row["second_baseline"] == f"{2 * threads} emulator threads"
+    assert threads in (1, 2, 3, 4) and row["second_baseline"] == f"{2 * threads} emulator threads"
     assert row["ratio_vs_default_obs"] == pytest.approx(
         row["samples"]["pipeline"][0] / row["samples"]["raw_default_obs"][0])
     md = (tmp_path / "collection_ceiling.md").read_text()
