@@ -164,15 +164,18 @@ class InterleavedCollector:
             raise ValueError(f"load_collector_state: the saved collector had "
                              f"{len(saved or [])} env groups, this one has "
                              f"{len(self.env_groups)} (collector.interleave must match)")
+        inexact = False
         for g, (env, entry) in enumerate(zip(self.env_groups, saved, strict=True)):
             load_env_state(env, entry["env"])
             if not is_restorable(entry["env"]):
-                warnings.warn("the saved env kept no emulator states (env.backend="
-                              "ale_vector): the resumed run starts new episodes, so it is "
-                              "not an exact resume", stacklevel=2)
+                inexact = True
                 continue
             carrier = TensorDict.from_dict(entry["carrier"], batch_size=entry["batch_size"])
             self._current[g] = carrier.to(self._current[g].device)
+        if inexact:
+            warnings.warn("the saved env kept no emulator states (env.backend=ale_vector): "
+                          "the resumed run starts new episodes, so it is not an exact resume",
+                          stacklevel=2)
 
     def shutdown(self) -> None:
         for env in self.env_groups:
