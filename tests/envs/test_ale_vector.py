@@ -34,6 +34,17 @@ def _pair(num_envs: int, sticky: float = 0.0, seed: int = 0):
             make_env(BREAKOUT, num_envs, **kw))
 
 
+def _lockstep(a, b, td_a, td_b, generator):
+    """One step of envs ``a`` and ``b`` with the same random one-hot action (drawn from
+    ``generator``), finished copies reset as a collector does: (out_a, td_a, out_b, td_b)."""
+    n, k = td_a.batch_size[0], a.action_spec.shape[-1]
+    action = torch.nn.functional.one_hot(torch.randint(k, (n,), generator=generator), k)
+    td_a["action"], td_b["action"] = action, action.clone()
+    out_a, td_a = a.step_and_maybe_reset(td_a)
+    out_b, td_b = b.step_and_maybe_reset(td_b)
+    return out_a, td_a, out_b, td_b
+
+
 def test_the_specs_and_the_reports_policy_are_the_gymnasium_backends():
     native, gymnasium = _pair(2, sticky=0.25)
     assert native.observation_spec == gymnasium.observation_spec
@@ -75,10 +86,7 @@ def test_resized_frames_agree_with_the_torchrl_pipeline_within_the_kernel_differ
     generator = torch.Generator().manual_seed(0)
     means, maxima = [], []
     for _ in range(60):
-        action = torch.nn.functional.one_hot(torch.randint(4, (2,), generator=generator), 4)
-        td_n["action"], td_g["action"] = action, action.clone()
-        out_n, td_n = native.step_and_maybe_reset(td_n)
-        out_g, td_g = gymnasium.step_and_maybe_reset(td_g)
+        out_n, td_n, out_g, td_g = _lockstep(native, gymnasium, td_n, td_g, generator)
         diff = (out_n["next", "observation"] - out_g["next", "observation"]).abs()
         means.append(diff.mean().item())
         maxima.append(diff.max().item())
@@ -99,10 +107,7 @@ def test_an_episode_ends_with_its_last_frame_and_the_next_step_starts_a_new_one(
     total = torch.zeros(2)
     ended = 0
     for _ in range(2000):
-        action = torch.nn.functional.one_hot(torch.randint(4, (2,), generator=generator), 4)
-        td_n["action"], td_g["action"] = action, action.clone()
-        out_n, td_n = native.step_and_maybe_reset(td_n)
-        out_g, td_g = gymnasium.step_and_maybe_reset(td_g)
+        out_n, td_n, out_g, td_g = _lockstep(native, gymnasium, td_n, td_g, generator)
         total += out_n["next", "reward"].squeeze(-1)
         done = out_n["next", "done"].squeeze(-1)
         assert torch.equal(done, out_g["next", "done"].squeeze(-1))
@@ -157,10 +162,7 @@ def test_ale_vector_env_gives_gymwrappers_transitions_bit_for_bit():
     generator = torch.Generator().manual_seed(2)
     ended = 0
     for step in range(1500):
-        action = torch.nn.functional.one_hot(torch.randint(4, (3,), generator=generator), 4)
-        td_n["action"], td_r["action"] = action, action.clone()
-        out_n, td_n = native.step_and_maybe_reset(td_n)
-        out_r, td_r = reference.step_and_maybe_reset(td_r)
+        out_n, td_n, out_r, td_r = _lockstep(native, reference, td_n, td_r, generator)
         for key in (("next", "observation"), ("next", "reward"), ("next", "done"),
                     ("next", "terminated"), ("next", "truncated"), ("next", "episode_reward")):
             assert torch.equal(out_n[key], out_r[key]), (step, key)
@@ -178,16 +180,9 @@ def test_a_reset_mask_resets_only_the_copies_it_names():
     start = env.reset()["observation"].clone()
     twin.reset()
     generator = torch.Generator().manual_seed(5)
-
-    def actions():
-        return torch.nn.functional.one_hot(torch.randint(4, (2,), generator=generator), 4)
-
     td, td_twin = env.reset(), twin.reset()
     for _ in range(40):
-        action = actions()
-        td["action"], td_twin["action"] = action, action.clone()
-        _, td = env.step_and_maybe_reset(td)
-        _, td_twin = twin.step_and_maybe_reset(td_twin)
+        _, td, _, td_twin = _lockstep(env, twin, td, td_twin, generator)
     assert not torch.equal(td["observation"][1], start[1])
     partial = td.clone()
     partial["_reset"] = torch.tensor([[False], [True]])
@@ -195,10 +190,7 @@ def test_a_reset_mask_resets_only_the_copies_it_names():
     assert torch.equal(td["observation"][0], td_twin["observation"][0])
     torch.testing.assert_close(td["observation"][1], start[1])  # Breakout's reset frame
     for _ in range(30):
-        action = actions()
-        td["action"], td_twin["action"] = action, action.clone()
-        out, td = env.step_and_maybe_reset(td)
-        out_twin, td_twin = twin.step_and_maybe_reset(td_twin)
+        out, td, out_twin, td_twin = _lockstep(env, twin, td, td_twin, generator)
         assert torch.equal(out["next", "observation"][0], out_twin["next", "observation"][0])
     assert env.reset()["observation"].shape == (2, 4096)
 
