@@ -309,9 +309,15 @@ def machine() -> dict:
                       f"{platform.python_version()}"}
 
 
+#: where a file git does not track yet would run without being in the stamped commit
+CODE_PATHS = ("torchrl_mirror", "recipes", "benchmarks", ":(exclude)benchmarks/results")
+
+
 def git_commit(results: Path | None = None) -> str:
-    """The commit checked out now (``-dirty`` when tracked files had changes, those under
-    the suite's own ``results`` folder aside), or "unknown"."""
+    """The commit checked out now, or "unknown". ``-dirty`` when tracked files had changes
+    (those under the suite's own ``results`` folder aside) or when the code the runs
+    import has files git does not track (``CODE_PATHS``: a new module not yet added
+    would otherwise run under a commit that lacks it)."""
     exclude = []
     if results is not None and Path(results).resolve().is_relative_to(ROOT):
         exclude = [f":(exclude){Path(results).resolve().relative_to(ROOT)}"]
@@ -321,9 +327,13 @@ def git_commit(results: Path | None = None) -> str:
         dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no",
                                 "--", ".", *exclude],
                                cwd=ROOT, capture_output=True, text=True).stdout.strip()
+        untracked = subprocess.run(["git", "ls-files", "--others", "--exclude-standard",
+                                    "--", *CODE_PATHS],
+                                   cwd=ROOT, capture_output=True, text=True).stdout.split()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
-    return head + ("-dirty" if dirty else "")
+    code = [f for f in untracked if f.endswith((".py", ".yaml", ".yml", ".toml"))]
+    return head + ("-dirty" if dirty or code else "")
 
 
 def our_versions() -> dict:

@@ -358,3 +358,28 @@ def test_random_play_counts_whole_episodes_across_rollout_chunks():
     assert len(returns) == 60
     assert min(returns) >= 8  # CartPole's shortest random episodes last about 8 steps
     assert 12 < sum(returns) / len(returns) < 35  # random play averages about 22
+
+
+def test_the_commit_stamp_is_dirty_when_code_git_does_not_track_would_run(tmp_path,
+                                                                        monkeypatch):
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(tmp_path)]
+    (tmp_path / "torchrl_mirror").mkdir()
+    (tmp_path / "torchrl_mirror" / "core.py").write_text("x = 1\n")
+    subprocess.run([*git, "init", "-q"], check=True)
+    subprocess.run([*git, "add", "."], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "c"], check=True)
+    monkeypatch.setattr(suite, "ROOT", tmp_path)
+    clean = suite.git_commit()
+    assert clean and not clean.endswith("-dirty") and clean != "unknown"
+    # results and notes git does not track leave the stamp clean
+    (tmp_path / "benchmarks" / "results" / "sweep").mkdir(parents=True)
+    (tmp_path / "benchmarks" / "results" / "sweep" / "meta.yaml").write_text("a: 1\n")
+    (tmp_path / "torchrl_mirror" / "notes.txt").write_text("later\n")
+    assert suite.git_commit() == clean
+    # a module not yet added would run under a commit that lacks it
+    (tmp_path / "torchrl_mirror" / "new_collector.py").write_text("y = 2\n")
+    assert suite.git_commit() == clean + "-dirty"
+    subprocess.run([*git, "add", "torchrl_mirror/new_collector.py"], check=True)
+    assert suite.git_commit() == clean + "-dirty"  # staged, still not in HEAD
+    subprocess.run([*git, "commit", "-q", "-m", "d"], check=True)
+    assert not suite.git_commit().endswith("-dirty")
