@@ -249,29 +249,47 @@ def _versions(v: dict) -> str:
     return ", ".join(f"{k} {val}" for k, val in v.items())
 
 
-def update_docs(docs: Path, body: str) -> None:
-    """Replace what lies between the markers in ``docs`` (append them if absent)."""
+def markers(block: str | None = None) -> tuple[str, str]:
+    """The comments around a generated section: ``BEGIN``/``END``, or with ``block`` a
+    named pair, so that one page can hold several suites' sections.
+
+    Example: ``markers("seeds-15-24")[1] == "<!-- benchmark-suite:end seeds-15-24 -->"``.
+    """
+    if block is None:
+        return BEGIN, END
+    if not block or not all(c.isalnum() or c in "-_" for c in block):
+        raise ValueError(f"--block must be letters, digits, '-' or '_', got {block!r}")
+    return BEGIN.replace(":begin ", f":begin {block} "), END.replace(":end ", f":end {block} ")
+
+
+def update_docs(docs: Path, body: str, block: str | None = None) -> None:
+    """Replace what lies between the markers (``markers(block)``) in ``docs``; append them
+    if absent."""
+    begin, end = markers(block)
     text = Path(docs).read_text() if Path(docs).exists() else ""
-    block = f"{BEGIN}\n{body}{END}"
-    if BEGIN in text and END in text:
-        head, rest = text.split(BEGIN, 1)
-        tail = rest.split(END, 1)[1]
-        text = head + block + tail
+    block_text = f"{begin}\n{body}{end}"
+    if begin in text and end in text:
+        head, rest = text.split(begin, 1)
+        tail = rest.split(end, 1)[1]
+        text = head + block_text + tail
     else:
-        text = text.rstrip() + "\n\n" + block + "\n"
+        text = text.rstrip() + "\n\n" + block_text + "\n"
     Path(docs).write_text(text)
 
 
-def render(folder: Path, meta: dict, docs: Path | None = None, extras: bool = True) -> str:
+def render(folder: Path, meta: dict, docs: Path | None = None, extras: bool = True,
+           block: str | None = None) -> str:
     """Tables and curves from ``folder``'s runs into ``suite.md`` (and ``docs``'s generated
-    section); ``extras=False`` leaves out the saved cost and ceiling results."""
+    section, the one named ``block`` if given); ``extras=False`` leaves out the saved cost
+    and ceiling results."""
+    markers(block)  # a bad name fails before anything is written
     runs = load_runs(folder)
     plot(runs, folder)
     body = section(runs, meta, folder, docs, extras)
     (Path(folder) / "suite.md").write_text(body)
     (Path(folder) / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
     if docs is not None:
-        update_docs(docs, body)
+        update_docs(docs, body, block)
     return body
 
 
@@ -281,14 +299,21 @@ def main() -> None:
     parser.add_argument("--merge", type=Path, nargs="+", default=None, metavar="SUITE",
                         help="suite folders run side by side: merge them into FOLDER first")
     parser.add_argument("--docs", type=Path, default=None)
+    parser.add_argument("--block", default=None, metavar="NAME",
+                        help="with --docs: the section between the markers named NAME, "
+                             "beside the page's other generated sections")
     parser.add_argument("--no-extras", action="store_true",
                         help="leave out the saved cost and collection-ceiling results")
     args = parser.parse_args()
+    try:
+        markers(args.block)
+    except ValueError as error:
+        parser.error(str(error))
     if args.merge:
         meta = merge_suites(args.merge, args.folder)
     else:
         meta = json.loads((args.folder / "meta.json").read_text())
-    print(render(args.folder, meta, args.docs, extras=not args.no_extras))
+    print(render(args.folder, meta, args.docs, extras=not args.no_extras, block=args.block))
 
 
 if __name__ == "__main__":

@@ -122,6 +122,24 @@ def test_update_docs_replaces_between_markers_or_appends(tmp_path):
     assert text.count(report.BEGIN) == text.count(report.END) == 1
 
 
+def test_named_sections_of_one_page_are_replaced_each_on_its_own(tmp_path):
+    docs = tmp_path / "d.md"
+    docs.write_text("intro\n")
+    report.update_docs(docs, "unnamed one\n")
+    report.update_docs(docs, "named one\n", block="seeds-15-24")
+    report.update_docs(docs, "unnamed two\n")
+    report.update_docs(docs, "named two\n", block="seeds-15-24")
+    text = docs.read_text()
+    begin, end = report.markers("seeds-15-24")
+    assert "unnamed two" in text and "named two" in text and "one\n" not in text
+    assert text.count(report.BEGIN) == text.count(report.END) == 1
+    assert text.count(begin) == text.count(end) == 1
+    assert text.index(report.END) < text.index(begin)  # each stays where it was put
+    with pytest.raises(ValueError, match="--block must be letters"):
+        report.update_docs(docs, "x\n", block="a b")
+    assert docs.read_text() == text
+
+
 def test_missing_recipe_is_skipped_with_a_message(tmp_path, monkeypatch):
     monkeypatch.setitem(suite.OURS, "future", suite.Recipe("torchrl_mirror FUTURE",
                                                            "recipes/future/train.py",
