@@ -110,11 +110,15 @@ def package_versions(*names: str) -> dict[str, str]:
 
 
 def write_result(path: str, *, library: str, algorithm: str, env: str, seed: int, frames: int,
-                 wall_s: float, curve: list, settings: dict, versions: dict) -> None:
+                 wall_s: float, curve: list, settings: dict, versions: dict,
+                 behaviour: list | None = None) -> None:
+    """The run's JSON file; ``behaviour``: optional per-iteration diagnostics (a list of
+    dicts), as the recipes' ``summary.json`` has."""
     returns = [r for _, r in curve]
+    extra = {} if behaviour is None else {"behaviour": behaviour}
     with open(path, "w") as f:
         json.dump({"library": library, "algorithm": algorithm, "env": env, "seed": seed,
                    "frames": int(frames), "wall_s": wall_s, "fps": frames / max(wall_s, 1e-9),
                    "final_eval_return": returns[-1], "best_eval_return": max(returns),
-                   "eval_curve": curve, "settings": settings, "versions": versions},
+                   "eval_curve": curve, "settings": settings, "versions": versions, **extra},
                   f, indent=1, default=str)

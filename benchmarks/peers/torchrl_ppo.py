@@ -67,7 +67,7 @@ def main() -> None:
                               seed=args.seed + EVAL_SEED_OFFSET, **env_options(cfg))
     generator = torch.Generator().manual_seed(args.seed)
 
-    curve, eval_seconds, next_eval, frames = [], 0.0, 0, 0
+    curve, eval_seconds, next_eval, frames, behaviour = [], 0.0, 0, 0, []
     start = time.perf_counter()
 
     def maybe_evaluate(force: bool = False) -> None:
@@ -88,11 +88,15 @@ def main() -> None:
         flat = batch.reshape(-1)
         for _ in range(cfg.optim.epochs):
             order = torch.randperm(flat.numel(), generator=generator)
+            last_epoch = []  # ClipPPOLoss's kl_approx and clip_fraction, detached
             for first in range(0, flat.numel(), cfg.optim.minibatch):
-                loss = ppo(flat[order[first:first + cfg.optim.minibatch]])["loss_objective"]
+                out = ppo(flat[order[first:first + cfg.optim.minibatch]])
                 policy_optim.zero_grad()
-                loss.backward()
+                out["loss_objective"].backward()
                 policy_optim.step()
+                last_epoch.append(torch.stack([out["kl_approx"], out["clip_fraction"]]))
+        kl, clipped = torch.stack(last_epoch).mean(0).tolist()
+        behaviour.append({"frames": frames, "kl_approx": kl, "clip_fraction": clipped})
         fit_critic(critic_loss, critic_optim, flat, cfg.optim.critic_epochs,
                    cfg.optim.critic_minibatch)
         maybe_evaluate()
@@ -104,7 +108,8 @@ def main() -> None:
                 "clip_epsilon": CLIP_EPSILON, **OmegaConf.to_container(cfg.optim)}
     write_result(args.out, library="torchrl", algorithm="PPO (ClipPPOLoss)", env=args.env,
                  seed=args.seed, frames=frames, wall_s=wall, curve=curve, settings=settings,
-                 versions=package_versions("torchrl", "tensordict", "torch", "gymnasium"))
+                 versions=package_versions("torchrl", "tensordict", "torch", "gymnasium"),
+                 behaviour=behaviour)  # per iteration: the last epoch's mean KL and clipping
 
 
 if __name__ == "__main__":
