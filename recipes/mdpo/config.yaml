@@ -46,6 +46,8 @@ loss:
 step_size:                   # t_k: the penalty on D_C is 1/t_k (Tomar et al. 2020)
   schedule: linear           # linear: t_k = initial · (1 − (k−1)/K), MDPO's | constant
   initial: 1.0               # t_0
+  floor: 0.0                 # t_min: linear stops annealing there, so the penalty stays
+                             # ≤ 1/t_min (0: none, MDPO's schedule)
 
 optim:                       # base values (the first CartPole tuning, seeds 0-2); each env
                              # group sets its own over them (env/*.yaml, docs/mdpo.md)

@@ -83,6 +83,9 @@ def check_config(cfg: DictConfig) -> None:
           f"one of {list(STEP_SIZE_KINDS)}, got {cfg.step_size.schedule!r}")
     check(cfg.step_size.initial > 0, "step_size.initial",
           f"must be > 0, got {cfg.step_size.initial}")
+    check(0 <= cfg.step_size.floor <= cfg.step_size.initial, "step_size.floor",
+          f"must be in [0, step_size.initial = {cfg.step_size.initial}], "
+          f"got {cfg.step_size.floor}")
     for key in ("lr", "epochs", "minibatch", "critic_lr", "critic_epochs", "critic_minibatch"):
         check(cfg.optim[key] > 0, f"optim.{key}", f"must be > 0, got {cfg.optim[key]}")
 
@@ -114,7 +117,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
                          seed=cfg.seed)
     iterations = -(-cfg.collector.total_frames // cfg.collector.frames_per_batch)
     step_size = ProximalStepSize(iterations, initial=cfg.step_size.initial,
-                                 kind=cfg.step_size.schedule)
+                                 kind=cfg.step_size.schedule, floor=cfg.step_size.floor)
     critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.optim.critic_lr)
 
     # 5. resume: parameters, optimizer states, counters and evaluation curve now; the

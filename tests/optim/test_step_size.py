@@ -20,6 +20,16 @@ def test_linear_schedule_anneals_from_t0_to_t0_over_k():
     assert schedule(11) == schedule(10)  # past K it keeps t_K
 
 
+def test_a_floor_stops_the_annealing_and_bounds_the_penalty():
+    paper = ProximalStepSize(iterations=10, initial=2.0)
+    floored = ProximalStepSize(iterations=10, initial=2.0, floor=0.7)
+    for k in range(1, 12):
+        assert floored(k) == max(paper(k), 0.7)  # the paper's t_k until it reaches t_min
+    assert floored(10) == 0.7 and floored.penalty(10) == pytest.approx(1 / 0.7, abs=1e-12)
+    assert [floored(k) for k in (1, 2)] == [paper(1), paper(2)] == [2.0, 1.8]
+    assert ProximalStepSize(iterations=10, initial=2.0, floor=0.0)(10) == paper(10)
+
+
 def test_constant_schedule_keeps_t0():
     schedule = ProximalStepSize(iterations=3, initial=0.5, kind="constant")
     assert [schedule(k) for k in (1, 2, 3, 50)] == [0.5] * 4
@@ -44,6 +54,11 @@ def test_apply_writes_the_penalty_into_the_divergence_coefficient():
      "initial step size must be a positive finite number, got nan"),
     ({"iterations": 5, "kind": "cosine"},
      "step-size kind must be one of ('linear', 'constant'), got 'cosine'"),
+    ({"iterations": 5, "initial": 1.0, "floor": 1.5},
+     "step-size floor must be in [0, initial = 1.0], got 1.5"),
+    ({"iterations": 5, "floor": -0.1}, "step-size floor must be in [0, initial = 1.0], got -0.1"),
+    ({"iterations": 5, "floor": float("nan")},
+     "step-size floor must be in [0, initial = 1.0], got nan"),
 ])
 def test_bad_settings_are_named(kwargs, message):
     with pytest.raises(ValueError) as err:
