@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -45,11 +46,11 @@ GROUPS = {"CartPole-v1": "cartpole", "Acrobot-v1": "acrobot", "Pendulum-v1": "pe
 THREADS = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
-def run_mdpo(env_id: str, seed: int, direction: str, folder: Path) -> dict:
+def run_mdpo(env_id: str, seed: int, direction: str, frames: int, folder: Path) -> dict:
     """One recipe run; its trace (frames, KL, penalty) and evaluation curve."""
     cmd = [sys.executable, str(ROOT / "recipes" / "mdpo" / "train.py"), f"env={GROUPS[env_id]}",
-           f"seed={seed}", f"loss.kl_direction={direction}", "logger.backend=none",
-           "checkpoint.interval=0", f"hydra.run.dir={folder}"]
+           f"seed={seed}", f"loss.kl_direction={direction}", f"collector.total_frames={frames}",
+           "logger.backend=none", "checkpoint.interval=0", f"hydra.run.dir={folder}"]
     subprocess.run(cmd, cwd=ROOT, env=THREADS, check=True, capture_output=True)
     summary = json.loads((folder / "summary.json").read_text())
     trace = [{"frames": b["frames"], "kl": b["kl"], "penalty": b["penalty"]}
@@ -71,15 +72,19 @@ def run_ppo(env_id: str, seed: int, frames: int, out: Path) -> dict:
 
 
 def thirds(trace: list[dict], key: str = "kl") -> list[float]:
-    """The mean of ``key`` over the first, middle and last third of the iterations.
+    """The mean of ``key`` over the first, middle and last third of the iterations (NaN
+    for a third with none: a run of fewer than three).
 
     Example:
         >>> thirds([{"kl": v} for v in [1, 1, 2, 2, 3, 3]])
         [1.0, 2.0, 3.0]
+        >>> thirds([{"kl": 1.0}, {"kl": 2.0}])
+        [nan, 1.0, 2.0]
     """
     n = len(trace)
     cuts = [0, n // 3, 2 * n // 3, n]
-    return [statistics.fmean(t[key] for t in trace[a:b]) for a, b in pairwise(cuts)]
+    return [statistics.fmean(t[key] for t in trace[a:b]) if b > a else math.nan
+            for a, b in pairwise(cuts)]
 
 
 def table(records: list[dict]) -> str:
@@ -116,20 +121,21 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--seeds", default="0-4", help="FIRST-LAST or a comma list")
     p.add_argument("--directions", default="reverse",
                    help="MDPO's KL directions, comma-separated: reverse, forward")
-    p.add_argument("--frames", type=int, default=100_000,
-                   help="the PPO peer's budget (MDPO's is its config's)")
+    p.add_argument("--frames", type=int, default=100_000, help="each run's budget")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
     seeds = parse_seeds(args.seeds)
     directions = args.directions.split(",")
     if bad := [d for d in directions if d not in ("reverse", "forward")]:
         raise SystemExit(f"--directions: reverse or forward, got {bad[0]!r}")
+    if args.frames < 1:
+        raise SystemExit(f"--frames must be ≥ 1, got {args.frames}")
     commit = git_commit(args.out)
     records = []
     with tempfile.TemporaryDirectory() as tmp:
         for seed in seeds:
             for direction in directions:
-                records.append(run_mdpo(args.env, seed, direction,
+                records.append(run_mdpo(args.env, seed, direction, args.frames,
                                         Path(tmp) / f"mdpo_{direction}_{seed}"))
             records.append(run_ppo(args.env, seed, args.frames, Path(tmp) / f"ppo_{seed}.json"))
             print(f"seed {seed} done", flush=True)

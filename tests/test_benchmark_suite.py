@@ -401,3 +401,45 @@ def test_the_commit_stamp_is_dirty_when_code_git_does_not_track_would_run(tmp_pa
     assert suite.git_commit() == clean + "-dirty"  # staged, still not in HEAD
     subprocess.run([*git, "commit", "-q", "-m", "d"], check=True)
     assert not suite.git_commit().endswith("-dirty")
+
+
+step_size_trace = _load("benchmark_step_size_trace", "step_size_trace.py")
+
+
+def test_step_size_trace_table_takes_medians_over_seeds_of_each_third():
+    def run(lib, seed, kls, **extra):
+        trace = [{"frames": 2048 * (i + 1), "kl": kl, **extra} for i, kl in enumerate(kls)]
+        return {"library": lib, "seed": seed, "env": "CartPole-v1", "trace": trace,
+                "eval_curve": [[0, 10.0], [4096, 480.0], [6144, 500.0]], "fps": 1.0}
+    records = [run("mdpo-reverse", 0, [3, 3, 2, 2, 1, 1], penalty=6.0),
+               run("mdpo-reverse", 1, [5, 5, 4, 4, 3, 3], penalty=6.0),
+               run("mdpo-reverse", 2, [9, 9, 8, 8, 7, 7], penalty=6.0),
+               run("torchrl-ppo", 0, [1, 1, 1, 1, 1, 1], clip_fraction=0.25)]
+    rows = step_size_trace.table(records).splitlines()
+    mdpo = next(r for r in rows if r.startswith("| mdpo-reverse"))
+    assert "5.00e+00 / 4.00e+00 / 3.00e+00 | 3.00e+00 | — | 6.0 |" in mdpo
+    assert "4,096 / 4,096 / 4,096 | 500.0 |" in mdpo
+    ppo = next(r for r in rows if r.startswith("| torchrl-ppo"))
+    assert "| 0.250 | — |" in ppo
+
+
+@pytest.mark.slow
+def test_step_size_trace_runs_mdpo_and_the_ppo_peer_and_records_both_traces(tmp_path):
+    out = tmp_path / "trace"
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "step_size_trace.py"), "--env",
+         "CartPole-v1", "--seeds", "0", "--frames", "6144", "--out", str(out)],
+        cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    records = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert [r["library"] for r in records] == ["mdpo-reverse", "torchrl-ppo"]
+    mdpo, ppo = records
+    # three iterations of 2,048 frames; MDPO's penalty 1/t_k over K = 3: 1, 1.5, 3
+    frames = [[t["frames"] for t in r["trace"]] for r in records]
+    assert frames == [[2048, 4096, 6144]] * 2
+    assert [t["penalty"] for t in mdpo["trace"]] == pytest.approx([1.0, 1.5, 3.0], abs=1e-12)
+    assert all(t["kl"] > 0 for t in mdpo["trace"])  # an exact KL after a real update
+    assert all(0 <= t["clip_fraction"] <= 1 and t["kl"] == t["kl"] for t in ppo["trace"])
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["command"].endswith("--env CartPole-v1 --seeds 0 --frames 6144")
+    assert "| mdpo-reverse | 1 |" in (out / "table.md").read_text()
