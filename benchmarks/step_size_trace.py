@@ -13,7 +13,8 @@ moved the policy:
   penalty 1/t_k;
 - PPO: the result file's ``behaviour``, per iteration the mean over the last epoch's
   minibatches of ``ClipPPOLoss``'s ``kl_approx`` (the sample estimate of KL(π_k‖π_θ)
-  before each step) and ``clip_fraction``.
+  before each step) and ``clip_fraction``;
+- both: the updated policy's mean entropy on the batch's states.
 
 The two KLs agree to second order (``docs/mdpo.md``, "The direction"). Writes
 ``runs.jsonl`` (per run: the per-iteration trace and the evaluation curve), ``table.md``
@@ -53,8 +54,8 @@ def run_mdpo(env_id: str, seed: int, direction: str, frames: int, folder: Path) 
            "logger.backend=none", "checkpoint.interval=0", f"hydra.run.dir={folder}"]
     subprocess.run(cmd, cwd=ROOT, env=THREADS, check=True, capture_output=True)
     summary = json.loads((folder / "summary.json").read_text())
-    trace = [{"frames": b["frames"], "kl": b["kl"], "penalty": b["penalty"]}
-             for b in summary["behaviour"]]
+    trace = [{"frames": b["frames"], "kl": b["kl"], "penalty": b["penalty"],
+              "entropy": b["policy_entropy"]} for b in summary["behaviour"]]
     return {"library": f"mdpo-{direction}", "seed": seed, "env": env_id, "trace": trace,
             "eval_curve": summary["eval_curve"], "fps": summary["fps"]}
 
@@ -65,8 +66,8 @@ def run_ppo(env_id: str, seed: int, frames: int, out: Path) -> dict:
            env_id, "--seed", str(seed), "--frames", str(frames), "--out", str(out)]
     subprocess.run(cmd, cwd=ROOT, env=THREADS, check=True, capture_output=True)
     result = json.loads(out.read_text())
-    trace = [{"frames": b["frames"], "kl": b["kl_approx"], "clip_fraction": b["clip_fraction"]}
-             for b in result["behaviour"]]
+    trace = [{"frames": b["frames"], "kl": b["kl_approx"], "clip_fraction": b["clip_fraction"],
+              "entropy": b["policy_entropy"]} for b in result["behaviour"]]
     return {"library": "torchrl-ppo", "seed": seed, "env": env_id, "trace": trace,
             "eval_curve": result["eval_curve"], "fps": result["fps"]}
 
@@ -94,8 +95,9 @@ def table(records: list[dict]) -> str:
 
     lines = ["| library | seeds | mean KL per iteration, first / middle / last third | "
              "last iteration's KL | clip fraction, last third | penalty 1/t_k, last | "
+             "policy entropy, first / middle / last third | "
              "stable from (per seed) | final eval return |",
-             "|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|"]
     for lib in dict.fromkeys(r["library"] for r in records):
         runs = [r for r in records if r["library"] == lib]
         per = [thirds(r["trace"]) for r in runs]
@@ -105,12 +107,15 @@ def table(records: list[dict]) -> str:
                 if "clip_fraction" in runs[0]["trace"][0] else "—")
         penalty = (f"{runs[0]['trace'][-1]['penalty']:.1f}"
                    if "penalty" in runs[0]["trace"][0] else "—")
+        ent = [statistics.median(thirds(r["trace"], "entropy")[i] for r in runs)
+               for i in range(3)]
         threshold = THRESHOLDS[runs[0]["env"]]
         stable = [first_and_stable(r["eval_curve"], threshold)[1] for r in runs]
         shown = " / ".join("never" if s is None else f"{s:,}" for s in stable)
         final = statistics.median(r["eval_curve"][-1][1] for r in runs)
         lines.append(f"| {lib} | {len(runs)} | {' / '.join(kl(m) for m in med)} | {kl(last)} | "
-                     f"{clip} | {penalty} | {shown} | {final:.1f} |")
+                     f"{clip} | {penalty} | {' / '.join(f'{e:.3f}' for e in ent)} | "
+                     f"{shown} | {final:.1f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -408,7 +409,8 @@ step_size_trace = _load("benchmark_step_size_trace", "step_size_trace.py")
 
 def test_step_size_trace_table_takes_medians_over_seeds_of_each_third():
     def run(lib, seed, kls, **extra):
-        trace = [{"frames": 2048 * (i + 1), "kl": kl, **extra} for i, kl in enumerate(kls)]
+        trace = [{"frames": 2048 * (i + 1), "kl": kl, "entropy": 0.5, **extra}
+                 for i, kl in enumerate(kls)]
         return {"library": lib, "seed": seed, "env": "CartPole-v1", "trace": trace,
                 "eval_curve": [[0, 10.0], [4096, 480.0], [6144, 500.0]], "fps": 1.0}
     records = [run("mdpo-reverse", 0, [3, 3, 2, 2, 1, 1], penalty=6.0),
@@ -418,7 +420,7 @@ def test_step_size_trace_table_takes_medians_over_seeds_of_each_third():
     rows = step_size_trace.table(records).splitlines()
     mdpo = next(r for r in rows if r.startswith("| mdpo-reverse"))
     assert "5.00e+00 / 4.00e+00 / 3.00e+00 | 3.00e+00 | — | 6.0 |" in mdpo
-    assert "4,096 / 4,096 / 4,096 | 500.0 |" in mdpo
+    assert "| 0.500 / 0.500 / 0.500 | 4,096 / 4,096 / 4,096 | 500.0 |" in mdpo
     ppo = next(r for r in rows if r.startswith("| torchrl-ppo"))
     assert "| 0.250 | — |" in ppo
 
@@ -440,6 +442,8 @@ def test_step_size_trace_runs_mdpo_and_the_ppo_peer_and_records_both_traces(tmp_
     assert [t["penalty"] for t in mdpo["trace"]] == pytest.approx([1.0, 1.5, 3.0], abs=1e-12)
     assert all(t["kl"] > 0 for t in mdpo["trace"])  # an exact KL after a real update
     assert all(0 <= t["clip_fraction"] <= 1 and t["kl"] == t["kl"] for t in ppo["trace"])
+    # two actions: the entropy of a policy that is not deterministic lies in (0, log 2]
+    assert all(0 < t["entropy"] <= math.log(2) + 1e-6 for r in records for t in r["trace"])
     meta = json.loads((out / "meta.json").read_text())
     assert meta["command"].endswith("--env CartPole-v1 --seeds 0 --frames 6144")
     assert "| mdpo-reverse | 1 |" in (out / "table.md").read_text()

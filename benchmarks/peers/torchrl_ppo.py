@@ -96,7 +96,10 @@ def main() -> None:
                 policy_optim.step()
                 last_epoch.append(torch.stack([out["kl_approx"], out["clip_fraction"]]))
         kl, clipped = torch.stack(last_epoch).mean(0).tolist()
-        behaviour.append({"frames": frames, "kl_approx": kl, "clip_fraction": clipped})
+        with torch.no_grad():  # the updated policy on the batch's states, as MDPO logs it
+            entropy = actor.get_dist(flat.select(*actor.in_keys)).entropy().mean().item()
+        behaviour.append({"frames": frames, "kl_approx": kl, "clip_fraction": clipped,
+                          "policy_entropy": entropy})
         fit_critic(critic_loss, critic_optim, flat, cfg.optim.critic_epochs,
                    cfg.optim.critic_minibatch)
         maybe_evaluate()
@@ -109,7 +112,7 @@ def main() -> None:
     write_result(args.out, library="torchrl", algorithm="PPO (ClipPPOLoss)", env=args.env,
                  seed=args.seed, frames=frames, wall_s=wall, curve=curve, settings=settings,
                  versions=package_versions("torchrl", "tensordict", "torch", "gymnasium"),
-                 behaviour=behaviour)  # per iteration: the last epoch's mean KL and clipping
+                 behaviour=behaviour)  # per iteration: last epoch's mean KL and clipping; entropy
 
 
 if __name__ == "__main__":
