@@ -38,12 +38,12 @@ from itertools import pairwise
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(Path(__file__).parent))
+sys.path[:0] = [str(Path(__file__).parent), str(Path(__file__).parent / "peers")]
 from protocol import THRESHOLDS, first_and_stable, recorded_command  # noqa: E402
 from run import git_commit, machine  # noqa: E402
 from seed_sweep import parse_seeds  # noqa: E402
+from torchrl_ppo import GROUPS  # noqa: E402  (the env groups the peer runs, so ours too)
 
-GROUPS = {"CartPole-v1": "cartpole", "Acrobot-v1": "acrobot", "Pendulum-v1": "pendulum"}
 THREADS = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
