@@ -2,6 +2,8 @@
 
     bash .ci/venv python benchmarks/step_size_trace.py --env Acrobot-v1 --seeds 0-4 \\
         --out benchmarks/results/mdpo_vs_ppo_step_sizes
+    bash .ci/venv python benchmarks/step_size_trace.py --env Acrobot-v1 --seeds 0-4 \\
+        --override optim.lr=0.002 --out benchmarks/results/mdpo_vs_ppo_step_sizes_lr2
 
 For each seed, runs ``recipes/mdpo/train.py`` on the env's group (both KL directions
 with ``--directions reverse,forward``) and ``benchmarks/peers/torchrl_ppo.py`` (TorchRL's
@@ -47,29 +49,43 @@ from torchrl_ppo import GROUPS  # noqa: E402  (the env groups the peer runs, so 
 THREADS = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
-def run_mdpo(env_id: str, seed: int, direction: str, frames: int, folder: Path) -> dict:
-    """One recipe run; its trace (frames, KL, penalty) and evaluation curve."""
+def run_quietly(cmd: list[str], what: str) -> None:
+    """Run ``cmd`` with one torch thread; on failure exit with its last line of error
+    output (a bad ``--override`` is named by the recipe's or the peer's own message)."""
+    proc = subprocess.run(cmd, cwd=ROOT, env=THREADS, capture_output=True, text=True)
+    if proc.returncode:
+        lines = (proc.stderr or proc.stdout).strip().splitlines() or ["no output"]
+        raise SystemExit(f"{what} failed (status {proc.returncode}): {lines[-1]}")
+
+
+def run_mdpo(env_id: str, seed: int, direction: str, frames: int, overrides: list[str],
+             folder: Path) -> dict:
+    """One recipe run; its trace (frames, KL, penalty, entropy) and evaluation curve."""
     cmd = [sys.executable, str(ROOT / "recipes" / "mdpo" / "train.py"), f"env={GROUPS[env_id]}",
-           f"seed={seed}", f"loss.kl_direction={direction}", f"collector.total_frames={frames}",
-           "logger.backend=none", "checkpoint.interval=0", f"hydra.run.dir={folder}"]
-    subprocess.run(cmd, cwd=ROOT, env=THREADS, check=True, capture_output=True)
+           *overrides, f"seed={seed}", f"loss.kl_direction={direction}",
+           f"collector.total_frames={frames}", "logger.backend=none", "checkpoint.interval=0",
+           f"hydra.run.dir={folder}"]
+    run_quietly(cmd, f"MDPO ({direction}, seed {seed})")
     summary = json.loads((folder / "summary.json").read_text())
     trace = [{"frames": b["frames"], "kl": b["kl"], "penalty": b["penalty"],
               "entropy": b["policy_entropy"]} for b in summary["behaviour"]]
     return {"library": f"mdpo-{direction}", "seed": seed, "env": env_id, "trace": trace,
-            "eval_curve": summary["eval_curve"], "fps": summary["fps"]}
+            "eval_curve": summary["eval_curve"], "fps": summary["fps"], "overrides": overrides}
 
 
-def run_ppo(env_id: str, seed: int, frames: int, out: Path) -> dict:
-    """One run of the TorchRL PPO peer; its trace (frames, KL, clip fraction) and curve."""
+def run_ppo(env_id: str, seed: int, frames: int, overrides: list[str], out: Path) -> dict:
+    """One run of the TorchRL PPO peer; its trace (frames, KL, clip fraction, entropy) and
+    evaluation curve."""
     cmd = [sys.executable, str(ROOT / "benchmarks" / "peers" / "torchrl_ppo.py"), "--env",
-           env_id, "--seed", str(seed), "--frames", str(frames), "--out", str(out)]
-    subprocess.run(cmd, cwd=ROOT, env=THREADS, check=True, capture_output=True)
+           env_id, "--seed", str(seed), "--frames", str(frames), "--out", str(out),
+           *(f"--override={o}" for o in overrides)]
+    run_quietly(cmd, f"the TorchRL PPO peer (seed {seed})")
     result = json.loads(out.read_text())
     trace = [{"frames": b["frames"], "kl": b["kl_approx"], "clip_fraction": b["clip_fraction"],
               "entropy": b["policy_entropy"]} for b in result["behaviour"]]
     return {"library": "torchrl-ppo", "seed": seed, "env": env_id, "trace": trace,
-            "eval_curve": result["eval_curve"], "fps": result["fps"]}
+            "eval_curve": result["eval_curve"], "fps": result["fps"],
+            "overrides": result["settings"]["overrides"]}
 
 
 def thirds(trace: list[dict], key: str = "kl") -> list[float]:
@@ -127,6 +143,9 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--directions", default="reverse",
                    help="MDPO's KL directions, comma-separated: reverse, forward")
     p.add_argument("--frames", type=int, default=100_000, help="each run's budget")
+    p.add_argument("--override", action="append", default=[], metavar="KEY=VALUE",
+                   help="a Hydra override of recipes/mdpo's config for both updates "
+                        "(repeatable), e.g. optim.lr=0.002")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
     seeds = parse_seeds(args.seeds)
@@ -140,17 +159,19 @@ def main(argv: list[str] | None = None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for seed in seeds:
             for direction in directions:
-                records.append(run_mdpo(args.env, seed, direction, args.frames,
+                records.append(run_mdpo(args.env, seed, direction, args.frames, args.override,
                                         Path(tmp) / f"mdpo_{direction}_{seed}"))
-            records.append(run_ppo(args.env, seed, args.frames, Path(tmp) / f"ppo_{seed}.json"))
+            records.append(run_ppo(args.env, seed, args.frames, args.override,
+                                   Path(tmp) / f"ppo_{seed}.json"))
             print(f"seed {seed} done", flush=True)
     if (now := git_commit(args.out)) != commit:
         commit = f"{commit} (at the end: {now})"
     command = recorded_command("step_size_trace.py", argv)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    changed = f" with {' '.join(args.override)}" if args.override else ""
     header = (f"MDPO's penalty against TorchRL PPO's clip on {args.env}, the same settings "
-              f"(`recipes/mdpo`, env group `{GROUPS[args.env]}`), seeds {args.seeds}; "
+              f"(`recipes/mdpo`, env group `{GROUPS[args.env]}`{changed}), seeds {args.seeds}; "
               f"{date.today()}, commit {commit}, `{command}`.\n\n")
     (args.out / "table.md").write_text(header + table(records))
     (args.out / "meta.json").write_text(json.dumps(

@@ -430,11 +430,13 @@ def test_step_size_trace_runs_mdpo_and_the_ppo_peer_and_records_both_traces(tmp_
     out = tmp_path / "trace"
     proc = subprocess.run(
         [sys.executable, str(ROOT / "benchmarks" / "step_size_trace.py"), "--env",
-         "CartPole-v1", "--seeds", "0", "--frames", "6144", "--out", str(out)],
+         "CartPole-v1", "--seeds", "0", "--frames", "6144", "--override", "optim.epochs=2",
+         "--out", str(out)],
         cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     records = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
     assert [r["library"] for r in records] == ["mdpo-reverse", "torchrl-ppo"]
+    assert all(r["overrides"] == ["optim.epochs=2"] for r in records)  # both got it
     mdpo, ppo = records
     # three iterations of 2,048 frames; MDPO's penalty 1/t_k over K = 3: 1, 1.5, 3
     frames = [[t["frames"] for t in r["trace"]] for r in records]
@@ -445,5 +447,18 @@ def test_step_size_trace_runs_mdpo_and_the_ppo_peer_and_records_both_traces(tmp_
     # two actions: the entropy of a policy that is not deterministic lies in (0, log 2]
     assert all(0 < t["entropy"] <= math.log(2) + 1e-6 for r in records for t in r["trace"])
     meta = json.loads((out / "meta.json").read_text())
-    assert meta["command"].endswith("--env CartPole-v1 --seeds 0 --frames 6144")
+    assert meta["command"].endswith("--seeds 0 --frames 6144 --override optim.epochs=2")
     assert "| mdpo-reverse | 1 |" in (out / "table.md").read_text()
+    assert "with optim.epochs=2" in (out / "table.md").read_text()
+
+
+def test_step_size_trace_names_a_bad_override_and_writes_nothing(tmp_path):
+    out = tmp_path / "trace"
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "step_size_trace.py"), "--env",
+         "CartPole-v1", "--seeds", "0", "--frames", "2048", "--override", "optim.lrr=1",
+         "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 1
+    assert proc.stderr.strip().splitlines()[-1].startswith(
+        "MDPO (reverse, seed 0) failed (status 2): error: Could not override 'optim.lrr'")
+    assert not out.exists()

@@ -26,7 +26,10 @@ import numpy as np
 EVAL_SEED_OFFSET = 10_000
 
 
-def parse_args(description: str) -> argparse.Namespace:
+def parse_args(description: str,
+               extend: Callable[[argparse.ArgumentParser], None] | None = None
+               ) -> argparse.Namespace:
+    """The protocol's arguments; ``extend(parser)`` adds a peer's own."""
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--env", default="CartPole-v1")
     parser.add_argument("--seed", type=int, default=0)
@@ -34,6 +37,8 @@ def parse_args(description: str) -> argparse.Namespace:
     parser.add_argument("--interval", type=int, default=5_000)
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--out", required=True)
+    if extend is not None:
+        extend(parser)
     return parser.parse_args()
 
 

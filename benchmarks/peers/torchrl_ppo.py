@@ -1,6 +1,7 @@
 """TorchRL's own PPO (``ClipPPOLoss``) on this project's collection path, under the protocol.
 
     python benchmarks/peers/torchrl_ppo.py --env CartPole-v1 --seed 0 --frames 100000 --out run.json
+    python benchmarks/peers/torchrl_ppo.py --env Acrobot-v1 --override optim.lr=0.002 --out run.json
 
 The ecosystem's PPO with everything but the policy update taken from ``recipes/mdpo``:
 the same config (``recipes/mdpo/config.yaml`` with the env's group option), envs,
@@ -43,8 +44,11 @@ CLIP_EPSILON = 0.2
 
 
 def main() -> None:
-    args = parse_args(__doc__.splitlines()[0])
-    cfg, _ = compose_config(ROOT / "recipes" / "mdpo", "config", [f"env={GROUPS[args.env]}"])
+    args = parse_args(__doc__.splitlines()[0], lambda parser: parser.add_argument(
+        "--override", action="append", default=[], metavar="KEY=VALUE",
+        help="a Hydra override of recipes/mdpo's config (repeatable), e.g. optim.lr=0.002"))
+    cfg, _ = compose_config(ROOT / "recipes" / "mdpo", "config",
+                            [f"env={GROUPS[args.env]}", *args.override])
     torch.manual_seed(args.seed)
     torch.set_num_threads(1)
     # the training envs as the recipe builds them (staggered starts, reward scale: the
@@ -108,6 +112,7 @@ def main() -> None:
     if curve[-1][0] != frames:
         maybe_evaluate(force=True)
     settings = {"recipe_config": "recipes/mdpo/config.yaml", "env_group": GROUPS[args.env],
+                "overrides": args.override,
                 "clip_epsilon": CLIP_EPSILON, **OmegaConf.to_container(cfg.optim)}
     write_result(args.out, library="torchrl", algorithm="PPO (ClipPPOLoss)", env=args.env,
                  seed=args.seed, frames=frames, wall_s=wall, curve=curve, settings=settings,
