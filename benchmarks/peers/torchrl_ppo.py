@@ -7,7 +7,8 @@ The ecosystem's PPO with everything but the policy update taken from ``recipes/m
 the same config (``recipes/mdpo/config.yaml`` with the env's group option), envs,
 networks, TorchRL ``Collector``, GAE, critic fit and evaluation (the training envs with
 the config's ``env.stagger_starts`` and ``env.reward_scale``, as the recipe's). Each iteration takes
-the same ``optim.epochs`` passes of ``optim.minibatch`` Adam steps at ``optim.lr``, on
+the same ``optim.epochs`` passes of ``optim.minibatch`` Adam steps at ``optim.lr`` (on the
+same ``optim.lr_schedule``), on
 PPO's clipped objective (ε = 0.2, no entropy bonus) instead of MDPO's penalized one. A
 comparison with MDPO therefore isolates the update rule. Runs in this project's own
 interpreter (it needs torchrl_mirror, not the ``bench`` extra).
@@ -31,6 +32,7 @@ sys.path.insert(0, str(ROOT))
 from torchrl_mirror.envs import make_env  # noqa: E402
 from torchrl_mirror.models import make_actor, make_critic  # noqa: E402
 from torchrl_mirror.objectives import CriticLoss  # noqa: E402
+from torchrl_mirror.optim import progress_lr_decay  # noqa: E402
 from torchrl_mirror.training import (  # noqa: E402
     compose_config,
     env_options,
@@ -72,6 +74,10 @@ def main() -> None:
     generator = torch.Generator().manual_seed(args.seed)
 
     curve, eval_seconds, next_eval, frames, behaviour = [], 0.0, 0, 0, []
+    # both rates on the config's optim.lr_schedule over the run's frames, as the recipe's
+    lr_decays = [progress_lr_decay(optimizer, lambda: frames / args.frames,
+                                   cfg.optim.lr_schedule)
+                 for optimizer in (policy_optim, critic_optim)]
     start = time.perf_counter()
 
     def maybe_evaluate(force: bool = False) -> None:
@@ -106,6 +112,8 @@ def main() -> None:
                           "policy_entropy": entropy})
         fit_critic(critic_loss, critic_optim, flat, cfg.optim.critic_epochs,
                    cfg.optim.critic_minibatch)
+        for decay in lr_decays:
+            decay.step()
         maybe_evaluate()
     collector.shutdown()
     wall = time.perf_counter() - start - eval_seconds

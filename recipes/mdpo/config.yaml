@@ -57,6 +57,8 @@ optim:                       # base values (the first CartPole tuning, seeds 0-2
   critic_lr: 0.001           # Adam on the value network (CartPole: 0.003)
   critic_epochs: 10          # (CartPole: 6)
   critic_minibatch: 512      # (CartPole: 256)
+  lr_schedule: constant      # constant | linear: both Adam rates annealed to 0 over
+                             # collector.total_frames (A3C's, CleanRL PPO's anneal_lr)
 
 eval:
   interval_frames: 5000      # deterministic evaluation every this many frames (and at 0)

@@ -34,10 +34,12 @@ from torchrl_mirror.envs import NORMALIZE_MODES, make_env
 from torchrl_mirror.models import ACTIVATIONS, SCALES, make_critic
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, SurrogateLoss
 from torchrl_mirror.optim import (
+    LR_SCHEDULES,
     STEP_SIZE_KINDS,
     MirrorDescent,
     ProximalStepSize,
     load_optimizer_state,
+    progress_lr_decay,
 )
 from torchrl_mirror.training import (
     EvalCurve,
@@ -86,6 +88,8 @@ def check_config(cfg: DictConfig) -> None:
     check(0 <= cfg.step_size.floor <= cfg.step_size.initial, "step_size.floor",
           f"must be in [0, step_size.initial = {cfg.step_size.initial}], "
           f"got {cfg.step_size.floor}")
+    check(cfg.optim.lr_schedule in LR_SCHEDULES, "optim.lr_schedule",
+          f"one of {list(LR_SCHEDULES)}, got {cfg.optim.lr_schedule!r}")
     for key in ("lr", "epochs", "minibatch", "critic_lr", "critic_epochs", "critic_minibatch"):
         check(cfg.optim[key] > 0, f"optim.{key}", f"must be > 0, got {cfg.optim[key]}")
 
@@ -150,6 +154,13 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             "config": OmegaConf.to_container(cfg),
         })
 
+    # Adam's rates for the policy and the critic follow the run's frames
+    # (optim.lr_schedule: constant, or linear to 0 as in A3C and CleanRL's PPO); set from
+    # the frames done, so a resumed run goes on with the rate where it stopped
+    lr_decays = [progress_lr_decay(optimizer, lambda: frames / cfg.collector.total_frames,
+                                   cfg.optim.lr_schedule)
+                 for optimizer in (mdpo.optimizer, critic_optim)]
+
     # 6. TorchRL's collector, the evaluation envs, and the run's tracker (progress bar,
     #    logger, evaluation); then the runtime state of a resumed run, the RNG last
     collector = Collector(
@@ -202,6 +213,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         frames = tracker.frames
         tracker.log({key: float(info[key]) for key in ("kl", "surrogate_after", "loss")}
                     | {"policy_entropy": entropy, "penalty": penalty})
+        for decay in lr_decays:  # the rates of the next iteration, at the frames now
+            decay.step()
         if cfg.checkpoint.interval and iteration % cfg.checkpoint.interval == 0:
             checkpoint(runtime())
     final_runtime = runtime()  # before shutdown closes the envs

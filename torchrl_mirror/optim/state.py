@@ -26,9 +26,13 @@ __all__ = ["load_optimizer_state"]
 
 def load_optimizer_state(optimizer: torch.optim.Optimizer, state_dict: dict) -> None:
     """Load ``state_dict``'s per-parameter state into ``optimizer``, keeping the
-    hyperparameters (``lr``, betas, ...) the optimizer was built with."""
+    hyperparameters (``lr``, betas, ...) the optimizer was built with, and only those: a
+    saved scheduler's ``initial_lr`` is dropped, so a scheduler attached after loading
+    starts from this run's rate."""
     settings = [{k: v for k, v in group.items() if k != "params"}
                 for group in optimizer.param_groups]
     optimizer.load_state_dict(state_dict)
     for group, kept in zip(optimizer.param_groups, settings, strict=True):
+        for key in [key for key in group if key != "params" and key not in kept]:
+            del group[key]
         group.update(kept)
