@@ -50,3 +50,19 @@ def test_unknown_schedule_names_the_setting():
     with pytest.raises(ValueError, match=r"optim.lr_schedule must be one of .*'cosine'"):
         progress_lr_decay(_sgd(), lambda: 0.0, "cosine")
     assert LR_SCHEDULES == ("constant", "linear")
+
+
+def test_a_resumed_optimizer_with_a_new_rate_decays_from_the_new_rate():
+    """A checkpoint saved under a decay carries ``initial_lr``; load_optimizer_state drops
+    it, so the resumed run's decay starts from its own lr, not the saved one's."""
+    from torchrl_mirror.optim import load_optimizer_state
+
+    w = torch.nn.Parameter(torch.ones(2))
+    old = torch.optim.Adam([w], lr=0.1)
+    progress_lr_decay(old, lambda: 0.5)
+    assert old.state_dict()["param_groups"][0]["initial_lr"] == 0.1
+    new = torch.optim.Adam([w], lr=0.02)  # the resumed run's setting
+    load_optimizer_state(new, old.state_dict())
+    assert "initial_lr" not in new.param_groups[0]
+    progress_lr_decay(new, lambda: 0.5)
+    assert new.param_groups[0]["lr"] == pytest.approx(0.01, abs=1e-12)

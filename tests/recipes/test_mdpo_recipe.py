@@ -41,9 +41,29 @@ def test_cartpole_return_rises_within_a_small_budget(tmp_path):
     assert (tmp_path / "run" / "mdpo" / "scalars" / "train" / "penalty.csv").exists()
 
 
+def test_a_linear_lr_schedule_anneals_both_adam_rates_to_zero_over_the_frames(tmp_path):
+    """optim.lr_schedule=linear: after the last of K = 3 iterations both Adam rates are
+    lr₀ · (1 − frames / total_frames) = 0, in the final checkpoint's optimizer states."""
+    import torch
+
+    code, err = run_in_process("mdpo", tmp_path / "run", "optim.lr_schedule=linear",
+                               "collector.total_frames=6144", "eval.interval_frames=6144",
+                               "eval.episodes=2", "logger.backend=none",
+                               "checkpoint.interval=1")
+    assert code == 0, err[-2000:]
+    first, *_, last = sorted((tmp_path / "run" / "checkpoints").glob("*.pt"))
+    for path, factor in ((first, 2 / 3), (last, 0.0)):
+        ckpt = torch.load(path, weights_only=False)
+        policy = ckpt["mirror_descent"]["optimizer"]["param_groups"][0]
+        critic = ckpt["critic_optimizer"]["param_groups"][0]
+        assert policy["lr"] == pytest.approx(0.003 * factor, abs=1e-12)  # CartPole's
+        assert critic["lr"] == pytest.approx(0.003 * factor, abs=1e-12)
+
+
 def test_the_defaults_are_on_policy_mdpo():
     cfg = compose("mdpo")
     assert cfg.loss.kl_direction == "reverse" and cfg.step_size.schedule == "linear"
+    assert cfg.optim.lr_schedule == "constant"
     assert compose("mdpo", "env=pendulum").env.id == "Pendulum-v1"
     assert compose("mdpo", config="config_acrobot") == compose("mdpo", "env=acrobot")
 
@@ -59,6 +79,8 @@ def test_the_defaults_are_on_policy_mdpo():
      "step_size.schedule: one of ['linear', 'constant'], got 'cosine'"),
     ("step_size.initial=-1", "step_size.initial: must be > 0, got -1"),
     ("loss.gae_lambda=2", "loss.gae_lambda: must be in [0, 1], got 2"),
+    ("optim.lr_schedule=cosine",
+     "optim.lr_schedule: one of ['constant', 'linear'], got 'cosine'"),
     ("collector.frames_per_batch=1001",
      "collector.frames_per_batch: must be a positive multiple of env.num_envs=64, got 1001"),
 ])
