@@ -82,7 +82,11 @@ OURS = {  # adding a recipe is one entry
                          {"CartPole-v1": ("config_sample_efficient", ())}),
     "reps": Recipe("torchrl_mirror REPS", "recipes/reps/train.py",
                    {**CLASSIC, "Acrobot-v1": ("config_acrobot", ())}),  # advantage form
-    "mdpo": Recipe("torchrl_mirror MDPO (reverse KL)", "recipes/mdpo/train.py", MDPO),
+    # each MDPO entry names its direction, so a result file means the same whatever the
+    # recipe's default (forward since 2026-12-21, reverse before)
+    "mdpo": Recipe("torchrl_mirror MDPO (reverse KL)", "recipes/mdpo/train.py",
+                   {env: (name, ("loss.kl_direction=reverse",))
+                    for env, (name, _) in MDPO.items()}),
     "mdpo-forward": Recipe("torchrl_mirror MDPO (forward KL)", "recipes/mdpo/train.py",
                            {env: (name, ("loss.kl_direction=forward",))
                             for env, (name, _) in MDPO.items()}),
