@@ -39,8 +39,10 @@ model:
 loss:
   gamma: 0.99                # discount of the GAE advantages
   gae_lambda: 0.95
-  kl_direction: reverse      # reverse: KL(π‖π_k), on-policy MDPO's penalty and the
-                             # unified view's D_C (eqs. 33-35) | forward: KL(π_k‖π)
+  kl_direction: forward      # forward: KL(π_k‖π), TRPO's direction, the default since
+                             # 2026-12-21 (stable on more seeds: docs/mdpo.md) | reverse:
+                             # KL(π‖π_k), on-policy MDPO's penalty and the unified view's
+                             # D_C (eqs. 33-35)
   normalize_advantage: true
 
 step_size:                   # t_k: the penalty on D_C is 1/t_k (Tomar et al. 2020)

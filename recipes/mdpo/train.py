@@ -9,8 +9,8 @@ minibatch Adam steps on
 the proximal (penalized) mirror-descent step of Tomar, Shani, Efroni & Ghavamzadeh
 (2020), with their annealed step size t_k = t_0 (1 − (k−1)/K) (``step_size.schedule``).
 Then it fits the value network, as TRPO does. ``loss.kl_direction`` chooses the
-penalty: ``reverse`` KL(π‖π_k), on-policy MDPO's and the unified view's D_C (the
-default), or ``forward`` KL(π_k‖π), TRPO's.
+penalty: ``forward`` KL(π_k‖π), TRPO's direction (the default: stable on more seeds, see
+docs/mdpo.md), or ``reverse`` KL(π‖π_k), on-policy MDPO's and the unified view's D_C.
 
     python recipes/mdpo/train.py                                  # CartPole-v1
     python recipes/mdpo/train.py env=pendulum                     # Gaussian policy

@@ -34,7 +34,7 @@ def test_cartpole_return_rises_within_a_small_budget(tmp_path):
     curve = summary["eval_curve"]
     assert curve[0][0] == 0 and summary["frames"] == 12288  # 6 iterations of 2,048
     assert summary["best_eval_return"] > curve[0][1] + 100  # random play scores ~10-20
-    assert summary["algorithm"] == "mdpo (reverse KL, linear t_k)"
+    assert summary["algorithm"] == "mdpo (forward KL, linear t_k)"
     penalties = [row["penalty"] for row in summary["behaviour"]]
     assert penalties[0] == 1.0 and penalties == sorted(penalties)  # 1/t_k grows
     assert penalties[-1] == pytest.approx(6.0)  # K = 6 iterations: t_K = t_0 / 6
@@ -60,10 +60,12 @@ def test_a_linear_lr_schedule_anneals_both_adam_rates_to_zero_over_the_frames(tm
         assert critic["lr"] == pytest.approx(0.003 * factor, abs=1e-12)
 
 
-def test_the_defaults_are_on_policy_mdpo():
+def test_the_defaults_are_mdpos_schedule_with_the_forward_penalty():
     cfg = compose("mdpo")
-    assert cfg.loss.kl_direction == "reverse" and cfg.step_size.schedule == "linear"
-    assert cfg.optim.lr_schedule == "constant"
+    assert cfg.loss.kl_direction == "forward" and cfg.step_size.schedule == "linear"
+    assert cfg.optim.lr_schedule == "constant" and cfg.step_size.initial == 1.0
+    assert compose("mdpo", "env=acrobot").step_size.initial == 3.0
+    assert compose("mdpo", "env=pendulum").optim.lr_schedule == "linear"
     assert compose("mdpo", "env=pendulum").env.id == "Pendulum-v1"
     assert compose("mdpo", config="config_acrobot") == compose("mdpo", "env=acrobot")
 

@@ -17,6 +17,11 @@ env:
 loss:
   gae_lambda: 0.98
 
+step_size:
+  initial: 3.0                 # t_0 (2026-12-21, tuning seeds 5-24, forward KL: 20 of 20
+                               # stable from a median 40,960 frames; t_0 = 1: 20 of 20 from
+                               # 55,296; benchmarks/results/mdpo_lr_schedule_tuning)
+
 optim:
   minibatch: 1024              # 2 policy steps per pass, 20 per batch
   critic_lr: 0.003

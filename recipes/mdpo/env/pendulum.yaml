@@ -20,6 +20,9 @@ optim:
   critic_lr: 0.01
   critic_epochs: 20
   critic_minibatch: 512
+  lr_schedule: linear          # both Adam rates to 0 over the run (2026-12-21, tuning seeds
+                               # 5-24, forward KL: 19 of 20 stable, against 15 of 20 with
+                               # constant rates; benchmarks/results/mdpo_lr_schedule_tuning)
 
 eval:
   interval_frames: 5000
