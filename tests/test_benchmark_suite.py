@@ -462,3 +462,19 @@ def test_step_size_trace_names_a_bad_override_and_writes_nothing(tmp_path):
     assert proc.stderr.strip().splitlines()[-1].startswith(
         "MDPO (reverse, seed 0) failed (status 2): error: Could not override 'optim.lrr'")
     assert not out.exists()
+
+
+def test_the_torchrl_ppo_peer_follows_the_configs_lr_schedule(tmp_path):
+    """The peer takes optim.lr_schedule from recipes/mdpo's config, as the recipe does:
+    with ``linear`` over 4,096 frames, its second 2,048-frame iteration steps at lr₀ / 2."""
+    out = tmp_path / "run.json"
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "peers" / "torchrl_ppo.py"), "--env",
+         "CartPole-v1", "--frames", "4096", "--interval", "4096", "--episodes", "2",
+         "--override", "optim.lr_schedule=linear", "--override", "optim.epochs=1",
+         "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    result = json.loads(out.read_text())
+    assert [row["lr"] for row in result["behaviour"]] == pytest.approx([3e-3, 1.5e-3],
+                                                                         abs=1e-12)
+    assert result["settings"]["lr_schedule"] == "linear"

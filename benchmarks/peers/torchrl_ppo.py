@@ -109,7 +109,8 @@ def main() -> None:
         with torch.no_grad():  # the updated policy on the batch's states, as MDPO logs it
             entropy = actor.get_dist(flat.select(*actor.in_keys)).entropy().mean().item()
         behaviour.append({"frames": frames, "kl_approx": kl, "clip_fraction": clipped,
-                          "policy_entropy": entropy})
+                          "policy_entropy": entropy,
+                          "lr": policy_optim.param_groups[0]["lr"]})  # this update's
         fit_critic(critic_loss, critic_optim, flat, cfg.optim.critic_epochs,
                    cfg.optim.critic_minibatch)
         for decay in lr_decays:
