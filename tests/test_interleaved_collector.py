@@ -61,11 +61,18 @@ def test_per_copy_transitions_are_the_collectors(env_id, options, fpb, gain):
                                      total_frames=2 * fpb, exploration_type=DETERMINISTIC)
     batches = list(collector)
     assert len(batches) == 2
+    # the policy's float outputs (logits): equal up to rounding on machines whose BLAS
+    # takes another kernel for a smaller batch (seen on an AMD EPYC); actions stay exact
+    computed = {key for key in actor.out_keys if key != "action"}
     for got, want in zip(batches, reference, strict=True):
         assert got.shape == want.shape == (4, fpb // 4)
         assert set(got.keys(True, True)) == set(want.keys(True, True))
         for key in want.keys(True, True):
-            assert torch.equal(got[key], want[key]), key
+            if key in computed:  # one forward over 2 copies, not 4: BLAS may round apart
+                torch.testing.assert_close(got[key], want[key], rtol=1e-5, atol=1e-6,
+                                           msg=str(key))
+            else:  # what the envs return, and the actions, exactly
+                assert torch.equal(got[key], want[key]), key
     assert sum(int(b["next", "done"].sum()) for b in batches) >= 1  # resets were crossed
     collector.shutdown()
 
