@@ -452,6 +452,7 @@ def test_step_size_trace_runs_mdpo_and_the_ppo_peer_and_records_both_traces(tmp_
     assert "with optim.epochs=2" in (out / "table.md").read_text()
 
 
+@pytest.mark.slow  # 9-20 s: keeps the fast tier under 5 minutes on slower machines
 def test_step_size_trace_names_a_bad_override_and_writes_nothing(tmp_path):
     out = tmp_path / "trace"
     proc = subprocess.run(
@@ -464,6 +465,7 @@ def test_step_size_trace_names_a_bad_override_and_writes_nothing(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow  # 9-20 s: keeps the fast tier under 5 minutes on slower machines
 def test_the_torchrl_ppo_peer_follows_the_configs_lr_schedule(tmp_path):
     """The peer takes optim.lr_schedule from recipes/mdpo's config, as the recipe does:
     with ``linear`` over 4,096 frames, its second 2,048-frame iteration steps at lr₀ / 2."""

@@ -149,6 +149,7 @@ def _gym_wrapped(num_envs: int, seed: int):
     return env
 
 
+@pytest.mark.slow  # 9-20 s: keeps the fast tier under 5 minutes on slower machines
 def test_ale_vector_env_gives_gymwrappers_transitions_bit_for_bit():
     """With sticky actions on and the same seed, every observation, reward, done flag and
     episode return along 1,500 collector-style steps (about 15 episodes ending, reset by
