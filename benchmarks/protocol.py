@@ -2,9 +2,12 @@
 
 Frames are environment transitions summed over parallel envs. Evaluations happen at frame
 0 and every ``interval`` frames at update boundaries: ``episodes`` episodes of the
-deterministic policy on separate envs seeded ``seed + 10000``; evaluation time is
-excluded from training time. Frames-to-threshold is reported as the first evaluation at
-or above the threshold and as the frame from which every later evaluation stays there.
+deterministic policy on separate envs, env ``i`` seeded ``10000 + 10·seed + i`` once (runs
+with different seeds evaluate on disjoint envs; before 2026-12-21 it was ``seed + 10000 + i``,
+``EVAL_SEEDING_BEFORE``, which made seeds s and s + 1 share 9 of their 10 envs), and each
+evaluation plays new starts; evaluation time is excluded from training time.
+Frames-to-threshold is reported as the first evaluation at or above the threshold and as
+the frame from which every later evaluation stays there.
 
 Example:
     >>> first_and_stable([(0, 10.0), (5000, 480.0), (10000, 400.0), (15000, 500.0)], 475)
@@ -27,6 +30,9 @@ THRESHOLDS = {"CartPole-v1": 475.0, "Acrobot-v1": -100.0, "Pendulum-v1": -200.0}
 EVAL_INTERVAL = 5_000
 EVAL_EPISODES = 10
 EVAL_SEED_OFFSET = 10_000
+EVAL_SEEDING = "env i seeded 10000 + 10·seed + i once, disjoint across seeds"
+EVAL_SEEDING_BEFORE = "envs seeded seed + 10000 once"
+"""How result files whose meta.json has no ``eval_seeding`` were evaluated."""
 
 
 def first_and_stable(curve: Sequence[Sequence[float]], threshold: float):

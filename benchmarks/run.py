@@ -6,13 +6,17 @@
         --seeds 3 --peer-python tianshou=.ts/bin/python --peer-python .bench/bin/python
     bash .ci/venv python benchmarks/run.py --libraries trpo --quick --ceiling --costs
 
-Every run has one torch thread (OMP/MKL too). For each env, every library runs all its
-seeds, the library order rotated from env to env, so that load on the machine drifts
-over the libraries alike. Our recipes run their seeds as one Hydra multirun per recipe
-and env (``train.py -m seed=0,1,... hydra/launcher=basic``): the basic launcher runs one
+Every run has one torch thread (OMP/MKL too). For each env and each seed, every library
+runs that seed before any library runs the next (``--order seed``, the default since
+2026-12-21), the library order rotated from seed to seed and env to env, so that load on
+the machine, which drifts over minutes on a shared host, falls on the libraries alike;
+``--order library`` runs all of one library's seeds before the next library (the order
+before). Our recipes run as Hydra multiruns (``train.py -m seed=... hydra/launcher=basic``,
+one per seed, or one over all seeds with ``--order library``): the basic launcher runs one
 job at a time, so no two runs share the cores and frames/s stay comparable with the
-peers'. ``--launcher joblib`` or ``ray`` runs the seeds in parallel instead, for returns
-only: the report then says that its frames/s and wall times are not comparable. Our
+peers'. ``--launcher joblib`` or ``ray`` runs the seeds in parallel instead (library
+order), for returns only: the report then says that its frames/s and wall times are not
+comparable. Our
 recipes run in this interpreter; peers run one process per seed in ``--peer-python`` (one
 interpreter for all, or ``KEY=PATH`` per library), which needs the ``bench`` extra; a peer
 whose package does not import there, or one of our recipes that does not exist yet, is
@@ -45,13 +49,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 import report  # noqa: E402
-from protocol import EVAL_EPISODES, EVAL_INTERVAL, THRESHOLDS  # noqa: E402
+from protocol import EVAL_EPISODES, EVAL_INTERVAL, EVAL_SEEDING, THRESHOLDS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
 DEFAULT_ENVS = ["CartPole-v1", "Acrobot-v1", "Pendulum-v1"]
 FRAMES, QUICK_FRAMES = 100_000, 20_000
 LAUNCHERS = ("basic", "joblib", "ray")
+ORDERS = ("seed", "library")
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 
@@ -146,6 +151,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--launcher", choices=LAUNCHERS, default="basic",
                    help="Hydra launcher of our recipes' multiruns: basic (one job at a time, "
                         "the default: frames/s comparable) | joblib | ray (returns only)")
+    p.add_argument("--order", choices=ORDERS, default=None,
+                   help="seed: every library runs a seed before the next seed (the default "
+                        "with the basic launcher) | library: all seeds of one library, then "
+                        "the next (the only order with joblib or ray)")
     args = p.parse_args(argv)
     args.envs = [e for e in args.envs.split(",") if e]
     args.libraries = [lib for lib in args.libraries.split(",") if lib]
@@ -155,6 +164,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     for lib in args.libraries:
         if lib not in OURS and lib not in PEERS:
             p.error(f"--libraries: unknown {lib!r}; choose from {[*OURS, *PEERS]}")
+    if args.order == "seed" and args.launcher != "basic":
+        p.error(f"--order seed runs one seed at a time; --launcher {args.launcher} runs seeds "
+                "in parallel: use --order library")
+    args.order = args.order or ("seed" if args.launcher == "basic" else "library")
     count = args.seeds if args.seeds else (1 if args.quick else 5)
     args.seeds = list(range(args.first_seed, args.first_seed + count))
     args.frames = args.frames or (QUICK_FRAMES if args.quick else FRAMES)
@@ -204,9 +217,9 @@ def available(args) -> tuple[list[str], list[str]]:
     return ok, skipped
 
 
-def sweep_for(lib: str, env: str, args, work: Path):
-    """(argv, {seed: summary file}) of the Hydra multirun of one of our recipes over all
-    seeds on one env, or a reason it cannot run."""
+def sweep_for(lib: str, env: str, args, work: Path, seeds: list[int]):
+    """(argv, {seed: summary file}) of the Hydra multirun of one of our recipes over
+    ``seeds`` on one env, or a reason it cannot run."""
     recipe = OURS[lib]
     if env not in recipe.configs:
         return None, f"{recipe.label} has no config for {env}"
@@ -217,9 +230,9 @@ def sweep_for(lib: str, env: str, args, work: Path):
     common = [c.format(interval=EVAL_INTERVAL, episodes=EVAL_EPISODES) for c in recipe.common]
     argv = [sys.executable, str(ROOT / recipe.script), "--config-name", name, "--multirun",
             f"hydra/launcher={args.launcher}", f"hydra.sweep.dir={sweep}",
-            "hydra.sweep.subdir=${seed}", f"seed={','.join(str(s) for s in args.seeds)}",
+            "hydra.sweep.subdir=${seed}", f"seed={','.join(str(s) for s in seeds)}",
             f"{recipe.budget_key}={args.frames}", *common, *overrides]
-    return (argv, {seed: sweep / str(seed) / "summary.json" for seed in args.seeds}), None
+    return (argv, {seed: sweep / str(seed) / "summary.json" for seed in seeds}), None
 
 
 def peer_command(lib: str, env: str, seed: int, args, work: Path):
@@ -273,21 +286,21 @@ def _record(lib: str, env: str, seed: int, args, result: Path, code, err: str,
     return record
 
 
-def run_library(lib: str, env: str, args, work: Path) -> list[dict]:
-    """Every seed of one library on one env: our recipes as one Hydra multirun (a job
+def run_library(lib: str, env: str, args, work: Path, seeds: list[int]) -> list[dict]:
+    """``seeds`` of one library on one env: our recipes as one Hydra multirun (a job
     whose summary is missing failed; the multirun's stderr says why), peers one process
     per seed. ``process_s`` is the multirun's time over its seeds for ours."""
     if lib in OURS:
-        cmd, reason = sweep_for(lib, env, args, work)
+        cmd, reason = sweep_for(lib, env, args, work, seeds)
         if cmd is None:
             print(f"  skip {_label(lib)} on {env}: {reason}", flush=True)
             return []
         argv, results = cmd
-        code, err, seconds = _execute(argv, args.timeout * len(args.seeds))
+        code, err, seconds = _execute(argv, args.timeout * len(seeds))
         return [_record(lib, env, seed, args, results[seed], code, err,
-                        seconds / len(args.seeds)) for seed in args.seeds]
+                        seconds / len(seeds)) for seed in seeds]
     records = []
-    for seed in args.seeds:
+    for seed in seeds:
         cmd, reason = peer_command(lib, env, seed, args, work)
         if cmd is None:
             print(f"  skip {_label(lib)} on {env}: {reason}", flush=True)
@@ -393,6 +406,28 @@ def side_scripts(args) -> list[str]:
             for p in extras if p.exists()]
 
 
+def _rotated(items: list, k: int) -> list:
+    return items[k % len(items):] + items[:k % len(items)] if items else []
+
+
+def schedule(libs: list[str], seeds: list[int], env_index: int,
+             order: str) -> list[tuple[str, list[int]]]:
+    """The (library, seeds) jobs of one env, in the order they run: with ``order="seed"``
+    each seed's libraries, rotated by one from seed to seed and by the env's index from env
+    to env; with ``"library"`` all seeds of each library, rotated by the env's index.
+
+    Example:
+        >>> schedule(["a", "b"], [5, 6], 0, "seed")
+        [('a', [5]), ('b', [5]), ('b', [6]), ('a', [6])]
+        >>> schedule(["a", "b"], [5, 6], 1, "library")
+        [('b', [5, 6]), ('a', [5, 6])]
+    """
+    libs = _rotated(libs, env_index)
+    if order == "library":
+        return [(lib, list(seeds)) for lib in libs]
+    return [(lib, [seed]) for j, seed in enumerate(seeds) for lib in _rotated(libs, j)]
+
+
 def main(argv=None) -> dict:
     argv = sys.argv[1:] if argv is None else argv
     args = parse_args(argv)
@@ -407,10 +442,9 @@ def main(argv=None) -> dict:
     peer_versions: dict[str, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for i, env in enumerate(args.envs):
-            order = libs[i % len(libs):] + libs[:i % len(libs)] if libs else []
             print(f"{env}: seeds {args.seeds}", flush=True)
-            for lib in order:
-                for record in run_library(lib, env, args, Path(tmp)):
+            for lib, seeds in schedule(libs, args.seeds, i, args.order):
+                for record in run_library(lib, env, args, Path(tmp), seeds):
                     if not record["ours"] and record.get("versions"):
                         peer_versions[record["label"]] = record["versions"]
                     with open(runs_path, "a") as f:
@@ -427,7 +461,9 @@ def main(argv=None) -> dict:
             "command": public_command(list(argv)),
             "machine": machine(), "versions": our_versions(), "peer_versions": peer_versions,
             "seeds": args.seeds, "frames": args.frames, "envs": args.envs,
-            "libraries": libs, "launcher": args.launcher, "skipped": skipped,
+            "eval_seeding": EVAL_SEEDING,
+            "libraries": libs, "launcher": args.launcher, "order": args.order,
+            "skipped": skipped,
             "extras": side_scripts(args)}
     body = report.render(args.out, meta, args.docs)
     print(body)

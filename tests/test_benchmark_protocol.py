@@ -11,7 +11,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks" / "peers"))
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
-from common import EVAL_SEED_OFFSET, ProtocolEvaluator  # noqa: E402
+from common import ProtocolEvaluator, evaluation_seed  # noqa: E402
 from protocol import (  # noqa: E402
     bootstrap_ci,
     first_and_stable,
@@ -56,8 +56,8 @@ def _episode_return(env, obs, act) -> float:
 
 
 def test_peer_evaluation_seeds_each_env_once_then_plays_new_starts():
-    """Env i is seeded seed + 10000 + i at the first evaluation only, so the second
-    evaluation plays each env's next start, as the recipes' evaluation envs do."""
+    """Env i is seeded 10000 + 4·seed + i by a reset when the evaluator is made (as
+    TorchRL's set_seed does), so every evaluation plays each env's next start."""
     act = lambda obs: np.array([0.5 * obs[2]], dtype=np.float32)  # noqa: E731
     evaluator = ProtocolEvaluator("Pendulum-v1", seed=3, episodes=4)
     first, second = evaluator(act), evaluator(act)
@@ -65,12 +65,53 @@ def test_peer_evaluation_seeds_each_env_once_then_plays_new_starts():
     first_by_hand, second_by_hand = [], []
     for i in range(4):
         env = gym.make("Pendulum-v1")
-        first_by_hand.append(_episode_return(env, env.reset(seed=3 + EVAL_SEED_OFFSET + i)[0],
-                                             act))
+        env.reset(seed=10_000 + 4 * 3 + i)
+        first_by_hand.append(_episode_return(env, env.reset()[0], act))
         second_by_hand.append(_episode_return(env, env.reset()[0], act))  # no new seed
     assert first == pytest.approx(np.mean(first_by_hand), abs=1e-9)
     assert second == pytest.approx(np.mean(second_by_hand), abs=1e-9)
     assert abs(first - second) > 1.0  # new starts, not the first ones again
+
+
+def test_runs_with_different_seeds_evaluate_on_disjoint_envs_in_recipes_and_peers_alike():
+    from torchrl_mirror.training import evaluation_seed as recipes_evaluation_seed
+
+    for episodes in (1, 4, 10):
+        envs = [{evaluation_seed(s, episodes) + i for i in range(episodes)} for s in range(30)]
+        assert all(not (a & b) for j, a in enumerate(envs) for b in envs[j + 1:])
+        assert all(recipes_evaluation_seed(s, episodes) == evaluation_seed(s, episodes)
+                   for s in range(30))
+    with pytest.raises(ValueError, match="eval.episodes must be at least 1, got 0"):
+        recipes_evaluation_seed(3, 0)
+
+
+def test_a_recipe_evaluator_starts_from_the_same_episodes_as_the_peers_evaluator():
+    """The recipes' make_evaluator(seed=evaluation_seed(s, n)) and the peers'
+    ProtocolEvaluator(seed=s) give the same deterministic policy the same starts at the
+    first evaluation: the same return. Later evaluations play new starts of the same seeded
+    envs in both (the recipes' batched env also resets copies that finish early, so which
+    starts come next can differ)."""
+    import torch
+
+    from torchrl_mirror.envs import make_env
+    from torchrl_mirror.models import make_actor
+    from torchrl_mirror.training import evaluation_seed as recipes_evaluation_seed
+    from torchrl_mirror.training import make_evaluator
+
+    weights = np.array([0.0, 0.0, 1.0, 0.0])  # push toward the lean: 30-60 steps, by start
+    actor = make_actor(4, make_env("CartPole-v1", 1).action_spec_unbatched, [], "tanh")
+    with torch.no_grad():
+        linear = next(m for m in actor.modules() if isinstance(m, torch.nn.Linear))
+        linear.weight.copy_(torch.tensor(np.stack([-weights, weights]) / 2))
+        linear.bias.zero_()
+    ours = make_evaluator(actor, "CartPole-v1", 6, 500, seed=recipes_evaluation_seed(7, 6))
+    peers = ProtocolEvaluator("CartPole-v1", seed=7, episodes=6)
+    act = lambda obs: int(weights @ obs > 0)  # noqa: E731  the same policy's mode
+    first, second = peers(act), peers(act)
+    peers.close()
+    ours_first, ours_second = ours(), ours()
+    assert ours_first == pytest.approx(first, abs=1e-9)
+    assert 20 < first < 500 and second != first and ours_second != ours_first
 
 
 def test_recipe_summary_names_the_run_that_failed_with_its_error():

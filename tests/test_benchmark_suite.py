@@ -331,12 +331,13 @@ def test_suite_records_failures_and_divides_ours_by_the_peer(tmp_path, monkeypat
                        "--seeds", "2",
                        "--frames", "10000", "--out", str(out), "--no-docs"])
     runs = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
-    # per env every library's seeds, ours as one multirun; the order rotates per env
+    # per env and seed every library, the order rotated per seed and per env
     assert [(r["env"], r["library"], r["seed"]) for r in runs] == [
-        ("CartPole-v1", "good", 0), ("CartPole-v1", "good", 1), ("CartPole-v1", "fail", 0),
-        ("CartPole-v1", "fail", 1), ("CartPole-v1", "fake", 0), ("CartPole-v1", "fake", 1),
-        ("Acrobot-v1", "fail", 0), ("Acrobot-v1", "fail", 1), ("Acrobot-v1", "fake", 0),
-        ("Acrobot-v1", "fake", 1), ("Acrobot-v1", "good", 0), ("Acrobot-v1", "good", 1)]
+        ("CartPole-v1", "good", 0), ("CartPole-v1", "fail", 0), ("CartPole-v1", "fake", 0),
+        ("CartPole-v1", "fail", 1), ("CartPole-v1", "fake", 1), ("CartPole-v1", "good", 1),
+        ("Acrobot-v1", "fail", 0), ("Acrobot-v1", "fake", 0), ("Acrobot-v1", "good", 0),
+        ("Acrobot-v1", "fake", 1), ("Acrobot-v1", "good", 1), ("Acrobot-v1", "fail", 1)]
+    assert meta["order"] == "seed" and "before any library runs the next" in md_of(out)
     assert {r["status"] for r in runs if r["library"] == "fail"} == {"failed (exit 1)"}
     assert meta["peer_versions"] == {"fake peer": {"fakelib": "1.0"}}
     md = (out / "suite.md").read_text()
@@ -344,6 +345,23 @@ def test_suite_records_failures_and_divides_ours_by_the_peer(tmp_path, monkeypat
     # ours: first 5,000, stable 5,000, wall 5 s, 2,000 frames/s; peer: 10,000, 10,000, 10 s, 1,000
     assert "| ours good | fake peer | 0.50 | 0.50 | 0.50 | 2.00 |" in md
     assert "| ours fail |" not in md
+
+
+def md_of(out):
+    return (out / "suite.md").read_text()
+
+
+def test_library_order_runs_all_seeds_of_a_library_and_parallel_launchers_need_it(capsys):
+    assert suite.schedule(["a", "b", "c"], [0, 1], 1, "library") == [
+        ("b", [0, 1]), ("c", [0, 1]), ("a", [0, 1])]
+    assert suite.schedule(["a", "b", "c"], [0, 1, 2], 0, "seed") == [
+        ("a", [0]), ("b", [0]), ("c", [0]), ("b", [1]), ("c", [1]), ("a", [1]),
+        ("c", [2]), ("a", [2]), ("b", [2])]
+    assert suite.parse_args(["--launcher", "joblib"]).order == "library"
+    assert suite.parse_args([]).order == "seed"
+    with pytest.raises(SystemExit):
+        suite.parse_args(["--launcher", "joblib", "--order", "seed"])
+    assert "--order seed runs one seed at a time; --launcher joblib" in capsys.readouterr().err
 
 
 def test_suites_run_side_by_side_merge_into_one_with_both_commands(tmp_path):

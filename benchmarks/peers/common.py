@@ -6,9 +6,10 @@ gymnasium and numpy; it never imports torchrl_mirror.
 The evaluation follows the protocol (docs/benchmarks.md): ``episodes`` episodes of the
 deterministic policy, one on each of ``episodes`` separate envs, at frame 0 and at the first
 update boundary at or after every ``interval`` frames, and once more at the end. Env ``i``
-is seeded ``seed + 10000 + i`` once, at the first evaluation, and later evaluations continue
-from its RNG, so each evaluation sees new starts, as the recipes' evaluation envs do
-(``torchrl_mirror.training.make_evaluator``). Time spent evaluating is kept out of the
+is seeded ``10000 + episodes·seed + i`` once, by a reset when the evaluator is made (so runs
+with different seeds evaluate on disjoint envs), and every evaluation plays each env's next
+start, as the recipes' evaluation envs do (``torchrl_mirror.training.make_evaluator``: the
+first evaluation plays the same episodes, tested). Time spent evaluating is kept out of the
 training wall time.
 """
 
@@ -24,6 +25,13 @@ import gymnasium as gym
 import numpy as np
 
 EVAL_SEED_OFFSET = 10_000
+
+
+def evaluation_seed(seed: int, episodes: int) -> int:
+    """The first evaluation env's seed, ``10000 + episodes·seed``: the same number as
+    ``torchrl_mirror.training.evaluation_seed`` (tested), restated here because peers run
+    in interpreters without torchrl_mirror."""
+    return EVAL_SEED_OFFSET + episodes * seed
 
 
 def parse_args(description: str,
@@ -44,18 +52,20 @@ def parse_args(description: str,
 
 class ProtocolEvaluator:
     """``evaluator(act)``: the mean return of one episode of ``act`` (observation → action)
-    on each of ``episodes`` envs. Env ``i`` is seeded ``seed + 10000 + i`` at the first
-    call; every later call continues from its RNG, so it plays new starts."""
+    on each of ``episodes`` envs. Env ``i`` is seeded ``evaluation_seed(seed, episodes) + i``
+    by a reset when the evaluator is made, as the recipes' evaluation envs are (TorchRL's
+    ``set_seed`` resets the env it seeds); every call then plays each env's next start."""
 
     def __init__(self, env_id: str, seed: int, episodes: int):
         self.envs = [gym.make(env_id) for _ in range(episodes)]
-        self.seeds: list[int | None] = [seed + EVAL_SEED_OFFSET + i for i in range(episodes)]
+        first = evaluation_seed(seed, episodes)
+        for i, env in enumerate(self.envs):  # seeded by a reset, as TorchRL's set_seed does
+            env.reset(seed=first + i)
 
     def __call__(self, act: Callable[[np.ndarray], np.ndarray]) -> float:
         returns = []
-        for i, env in enumerate(self.envs):
-            obs, _ = env.reset(seed=self.seeds[i])
-            self.seeds[i] = None  # seeded once; later resets continue its RNG
+        for env in self.envs:
+            obs, _ = env.reset()  # the next start of the env's seeded RNG
             total, done = 0.0, False
             while not done:
                 obs, reward, terminated, truncated, _ = env.step(act(obs))

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 import torch
-from common import EVAL_SEED_OFFSET, package_versions, parse_args, write_result
+from common import package_versions, parse_args, write_result
 from omegaconf import OmegaConf
 from torchrl.collectors import Collector
 from torchrl.objectives import ClipPPOLoss
@@ -36,6 +36,7 @@ from torchrl_mirror.optim import progress_lr_decay  # noqa: E402
 from torchrl_mirror.training import (  # noqa: E402
     compose_config,
     env_options,
+    evaluation_seed,
     fit_critic,
     make_evaluator,
     training_env_options,
@@ -70,7 +71,7 @@ def main() -> None:
                           total_frames=args.frames, auto_register_policy_transforms=False,
                           track_traj_ids=False)
     evaluate = make_evaluator(actor, args.env, args.episodes, cfg.eval.max_steps,
-                              seed=args.seed + EVAL_SEED_OFFSET, **env_options(cfg))
+                              seed=evaluation_seed(args.seed, args.episodes), **env_options(cfg))
     generator = torch.Generator().manual_seed(args.seed)
 
     curve, eval_seconds, next_eval, frames, behaviour = [], 0.0, 0, 0, []

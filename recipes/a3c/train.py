@@ -65,6 +65,7 @@ from torchrl_mirror.training import (
     check_same_env,
     configured_actor,
     env_options,
+    evaluation_seed,
     hydra_main,
     load_checkpoint,
     logger_options,
@@ -277,7 +278,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     torch.set_num_threads(cfg.threads)
     actor, critic = build_models(cfg)
     evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
-                              seed=cfg.seed + 10_000,  # exact ρ(π) on finite/... ids
+                              seed=evaluation_seed(cfg.seed, cfg.eval.episodes),  # finite: exact ρ
                               policy=cfg.eval.policy, **env_options(cfg))
 
     # shared parameters and shared optimizer statistics

@@ -64,7 +64,7 @@ optim:                       # base values (the first CartPole tuning, seeds 0-2
 
 eval:
   interval_frames: 5000      # deterministic evaluation every this many frames (and at 0)
-  episodes: 10               # episodes per evaluation, on envs seeded seed + 10000
+  episodes: 10               # episodes per evaluation, envs seeded 10000 + episodes·seed + i
   max_steps: 500             # step cap per evaluation episode
   policy: mode               # mode: the deterministic action (the protocol) | sample: π's draw
 

@@ -51,6 +51,7 @@ from torchrl_mirror.training import (
     check_same_env,
     configured_actor,
     env_options,
+    evaluation_seed,
     fit_critic,
     hydra_main,
     load_checkpoint,
@@ -99,7 +100,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     torch.set_num_threads(cfg.threads)
     device = resolve_device(cfg.device)
 
-    # 1. environments: training copies, and separate evaluation copies seeded seed + 10000
+    # 1. environments: training copies, and separate evaluation copies (evaluation_seed)
     env = make_env(cfg.env.id, cfg.env.num_envs, seed=cfg.seed, device=device,
                    **training_env_options(cfg))
     obs_dim = env.observation_spec["observation"].shape[-1]
@@ -169,8 +170,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         auto_register_policy_transforms=False, track_traj_ids=False,
     )
     evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
-                              seed=cfg.seed + 10_000, device=device, policy=cfg.eval.policy,
-                              **env_options(cfg))
+                              seed=evaluation_seed(cfg.seed, cfg.eval.episodes), device=device,
+                              policy=cfg.eval.policy, **env_options(cfg))
     tracker = Tracker(
         run, algorithm=f"mdpo ({cfg.loss.kl_direction} KL, {cfg.step_size.schedule} t_k)",
         env_id=cfg.env.id, total_frames=cfg.collector.total_frames, evaluate=evaluate,

@@ -53,6 +53,7 @@ from torchrl_mirror.training import (
     check_same_env,
     configured_actor,
     env_options,
+    evaluation_seed,
     fit_critic,
     hydra_main,
     load_checkpoint,
@@ -194,9 +195,9 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         })
 
     # 5. evaluation: exact ρ(π) on a finite MDP, else the deterministic policy on
-    #    separate envs seeded seed + 10000
+    #    separate envs seeded 10000 + episodes · seed
     evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
-                              seed=cfg.seed + 10_000, device=device,
+                              seed=evaluation_seed(cfg.seed, cfg.eval.episodes), device=device,
                               policy=cfg.eval.policy, **env_options(cfg))
 
     tracker = Tracker(run, algorithm="reps", env_id=cfg.env.id,

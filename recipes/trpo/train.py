@@ -42,6 +42,7 @@ from torchrl_mirror.training import (
     check_same_env,
     configured_actor,
     env_options,
+    evaluation_seed,
     fit_critic,
     hydra_main,
     load_checkpoint,
@@ -111,7 +112,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     device = resolve_device(cfg.device)
 
     # 1. environments: training copies (in collector.interleave groups, stepped in turn),
-    #    and separate evaluation copies seeded seed + 10000
+    #    and separate evaluation copies seeded 10000 + episodes · seed
     env_groups = make_env_groups(make_env, cfg.env.id, cfg.env.num_envs,
                                  groups=cfg.collector.get("interleave", 1), seed=cfg.seed,
                                  device=device, **training_env_options(cfg))
@@ -206,8 +207,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         )
         batches = iter(collector)
     evaluate = make_evaluator(actor, cfg.env.id, cfg.eval.episodes, cfg.eval.max_steps,
-                              seed=cfg.seed + 10_000, device=device, policy=cfg.eval.policy,
-                              **env_options(cfg))
+                              seed=evaluation_seed(cfg.seed, cfg.eval.episodes), device=device,
+                              policy=cfg.eval.policy, **env_options(cfg))
     tracker = Tracker(
         run, algorithm=f"trpo ({cfg.loss.kl_direction} KL"
         + (", vine)" if cfg.sampling == "vine" else ")"),

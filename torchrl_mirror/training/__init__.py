@@ -28,9 +28,11 @@ from torchrl_mirror.training.cli import (
 from torchrl_mirror.training.critic import fit_critic
 from torchrl_mirror.training.evaluation import (
     EVAL_POLICIES,
+    EVAL_SEED_OFFSET,
     Evaluator,
     episode_returns,
     evaluate_policy,
+    evaluation_seed,
     exact_average_reward,
     make_evaluator,
 )
@@ -74,6 +76,8 @@ __all__ = [
     "parameter_checksum",
     "evaluate_policy",
     "EVAL_POLICIES",
+    "EVAL_SEED_OFFSET",
+    "evaluation_seed",
     "episode_returns",
     "exact_average_reward",
     "make_evaluator",

@@ -10,8 +10,34 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-__all__ = ["EVAL_POLICIES", "Evaluator", "episode_returns", "evaluate_policy",
-           "exact_average_reward", "make_evaluator"]
+__all__ = ["EVAL_POLICIES", "EVAL_SEED_OFFSET", "Evaluator", "episode_returns",
+           "evaluate_policy", "evaluation_seed", "exact_average_reward", "make_evaluator"]
+
+EVAL_SEED_OFFSET = 10_000
+"""Where evaluation seeds start, far from the training envs' seeds (``seed``,
+``seed + 1``, ... for each copy)."""
+
+
+def evaluation_seed(seed: int, episodes: int) -> int:
+    """The seed of a run's first evaluation env: ``10000 + episodes · seed``.
+
+    Copy ``i`` of the evaluation env gets ``evaluation_seed(seed, episodes) + i``, so
+    runs with different seeds evaluate on disjoint sets of envs,
+
+        {10000 + episodes·s + i : 0 ≤ i < episodes} ∩ {10000 + episodes·s' + i} = ∅,  s ≠ s',
+
+    and a suite's seeds are separate samples of the evaluation too. (Until 2026-12-21 the
+    recipes seeded copy ``i`` with ``seed + 10000 + i``, so seeds s and s + 1 shared
+    ``episodes - 1`` of their evaluation envs and failed or passed an evaluation together.)
+    Seed 0 is unchanged.
+
+    Example:
+        >>> evaluation_seed(0, 10), evaluation_seed(3, 10)
+        (10000, 10030)
+    """
+    if episodes < 1:
+        raise ValueError(f"eval.episodes must be at least 1, got {episodes}")
+    return EVAL_SEED_OFFSET + episodes * seed
 
 EVAL_POLICIES = {"mode": ExplorationType.DETERMINISTIC, "sample": ExplorationType.RANDOM}
 """``eval.policy`` settings: ``"mode"``, the deterministic action (the protocol), or
@@ -103,9 +129,9 @@ def make_evaluator(actor: TensorDictModule, env_id: str, episodes: int, max_step
                    seed: int, device="cpu", policy: str = "mode", **env_options) -> Evaluator:
     """The recipes' evaluation: on ``finite/...`` ids the exact average reward ρ(π);
     otherwise the mean return of the deterministic (``policy="mode"``, the protocol's) or
-    sampled (``"sample"``) policy over ``episodes`` separate envs seeded ``seed`` (the
-    protocol uses seed + 10000). ``env_options`` go to ``make_env`` (``grayscale=`` for
-    ALE ids: evaluate on the frames the policy trained on)."""
+    sampled (``"sample"``) policy over ``episodes`` separate envs, copy ``i`` seeded
+    ``seed + i`` (the recipes pass :func:`evaluation_seed`). ``env_options`` go to
+    ``make_env`` (``grayscale=`` for ALE ids: evaluate on the frames the policy trained on)."""
     from torchrl_mirror.envs import is_finite, make_env, parse_finite_id
 
     if is_finite(env_id):
