@@ -11,7 +11,8 @@ Prints one JSON object: checkpoint, frames, env, policy, episodes, seed, mean, s
 (σ/√n of the episode returns) and the returns themselves. On ``finite/...`` ids it
 prints the exact average reward ρ(π) instead (``mean``; no episodes). The episodes are
 the first of each of ``--episodes`` batched copies seeded with ``--seed`` (default 20000;
-the training evaluation uses the run's seed + 10000, so these are other episodes).
+the training evaluation of run seed s uses 10000 + episodes·s onward, ``evaluation_seed``,
+so for seeds below 1,000 these are other episodes).
 """
 
 from __future__ import annotations
