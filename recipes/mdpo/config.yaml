@@ -13,8 +13,8 @@ threads: 1                   # torch CPU threads
 
 env:
   id: CartPole-v1            # any gymnasium id
-  num_envs: 32               # copies stepped together in one SyncVectorEnv (the base value;
-                             # env/cartpole.yaml, the default, sets 64)
+  num_envs: 32               # copies stepped together in one SyncVectorEnv (each env group
+                             # sets its own: env/*.yaml)
   normalize: none            # none | bounds: the observation's bounded coordinates onto [-1, 1]
   stagger_starts: false      # cut each training copy's first episode at a random length
                              # in the time limit (fixed-length episodes: Pendulum);
@@ -25,7 +25,7 @@ env:
                              # gymnasium: each copy steps gymnasium's own code
 
 collector:
-  frames_per_batch: 2048     # frames per MDPO iteration, all copies together
+  frames_per_batch: 2048     # frames per MDPO iteration, all copies together (CartPole: 1024)
   total_frames: 100000
 
 model:
@@ -55,7 +55,7 @@ optim:                       # base values (the first CartPole tuning, seeds 0-2
                              # group sets its own over them (env/*.yaml, docs/mdpo.md)
   lr: 0.001                  # Adam on the policy (CartPole: 0.003)
   epochs: 10                 # passes over each batch (the proximal step's inner steps)
-  minibatch: 1024            # rows per policy minibatch: 2 steps per pass, 20 per batch
+  minibatch: 1024            # rows per policy minibatch: 2 steps per pass (CartPole: 512)
   critic_lr: 0.001           # Adam on the value network (CartPole: 0.003)
   critic_epochs: 10          # (CartPole: 6)
   critic_minibatch: 512      # (CartPole: 256)
