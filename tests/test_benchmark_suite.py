@@ -456,10 +456,11 @@ def test_step_size_trace_runs_mdpo_and_the_ppo_peer_and_records_both_traces(tmp_
     assert [r["library"] for r in records] == ["mdpo-reverse", "torchrl-ppo"]
     assert all(r["overrides"] == ["optim.epochs=2"] for r in records)  # both got it
     mdpo, ppo = records
-    # three iterations of 2,048 frames; MDPO's penalty 1/t_k over K = 3: 1, 1.5, 3
+    # six iterations of 1,024 frames; MDPO's penalty 1/t_k = K / (K - k + 1) over K = 6
     frames = [[t["frames"] for t in r["trace"]] for r in records]
-    assert frames == [[2048, 4096, 6144]] * 2
-    assert [t["penalty"] for t in mdpo["trace"]] == pytest.approx([1.0, 1.5, 3.0], abs=1e-12)
+    assert frames == [[1024 * k for k in range(1, 7)]] * 2
+    assert [t["penalty"] for t in mdpo["trace"]] == pytest.approx([6 / (7 - k) for k in
+                                                                   range(1, 7)], abs=1e-12)
     assert all(t["kl"] > 0 for t in mdpo["trace"])  # an exact KL after a real update
     assert all(0 <= t["clip_fraction"] <= 1 and t["kl"] == t["kl"] for t in ppo["trace"])
     # two actions: the entropy of a policy that is not deterministic lies in (0, log 2]
@@ -486,7 +487,8 @@ def test_step_size_trace_names_a_bad_override_and_writes_nothing(tmp_path):
 @pytest.mark.slow  # 9-20 s: keeps the fast tier under 5 minutes on slower machines
 def test_the_torchrl_ppo_peer_follows_the_configs_lr_schedule(tmp_path):
     """The peer takes optim.lr_schedule from recipes/mdpo's config, as the recipe does:
-    with ``linear`` over 4,096 frames, its second 2,048-frame iteration steps at lr₀ / 2."""
+    with ``linear`` over 4,096 frames, its k-th 1,024-frame iteration steps at
+    lr₀ · (1 − (k − 1) / 4)."""
     out = tmp_path / "run.json"
     proc = subprocess.run(
         [sys.executable, str(ROOT / "benchmarks" / "peers" / "torchrl_ppo.py"), "--env",
@@ -495,6 +497,6 @@ def test_the_torchrl_ppo_peer_follows_the_configs_lr_schedule(tmp_path):
          "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     result = json.loads(out.read_text())
-    assert [row["lr"] for row in result["behaviour"]] == pytest.approx([3e-3, 1.5e-3],
-                                                                         abs=1e-12)
+    assert [row["lr"] for row in result["behaviour"]] == pytest.approx(
+        [3e-3, 2.25e-3, 1.5e-3, 0.75e-3], abs=1e-12)
     assert result["settings"]["lr_schedule"] == "linear"

@@ -32,17 +32,17 @@ def test_cartpole_return_rises_within_a_small_budget(tmp_path):
     assert code == 0, err[-2000:]
     summary = _summary(tmp_path / "run")
     curve = summary["eval_curve"]
-    assert curve[0][0] == 0 and summary["frames"] == 12288  # 6 iterations of 2,048
+    assert curve[0][0] == 0 and summary["frames"] == 12288  # 12 iterations of 1,024
     assert summary["best_eval_return"] > curve[0][1] + 100  # random play scores ~10-20
     assert summary["algorithm"] == "mdpo (forward KL, linear t_k)"
     penalties = [row["penalty"] for row in summary["behaviour"]]
     assert penalties[0] == 1.0 and penalties == sorted(penalties)  # 1/t_k grows
-    assert penalties[-1] == pytest.approx(6.0)  # K = 6 iterations: t_K = t_0 / 6
+    assert penalties[-1] == pytest.approx(12.0)  # K = 12 iterations: t_K = t_0 / 12
     assert (tmp_path / "run" / "mdpo" / "scalars" / "train" / "penalty.csv").exists()
 
 
 def test_a_linear_lr_schedule_anneals_both_adam_rates_to_zero_over_the_frames(tmp_path):
-    """optim.lr_schedule=linear: after the last of K = 3 iterations both Adam rates are
+    """optim.lr_schedule=linear: after the last of K = 6 iterations both Adam rates are
     lr₀ · (1 − frames / total_frames) = 0, in the final checkpoint's optimizer states."""
     import torch
 
@@ -52,7 +52,7 @@ def test_a_linear_lr_schedule_anneals_both_adam_rates_to_zero_over_the_frames(tm
                                "checkpoint.interval=1")
     assert code == 0, err[-2000:]
     first, *_, last = sorted((tmp_path / "run" / "checkpoints").glob("*.pt"))
-    for path, factor in ((first, 2 / 3), (last, 0.0)):
+    for path, factor in ((first, 5 / 6), (last, 0.0)):
         ckpt = torch.load(path, weights_only=False)
         policy = ckpt["mirror_descent"]["optimizer"]["param_groups"][0]
         critic = ckpt["critic_optimizer"]["param_groups"][0]
@@ -84,7 +84,7 @@ def test_the_defaults_are_mdpos_schedule_with_the_forward_penalty():
     ("optim.lr_schedule=cosine",
      "optim.lr_schedule: one of ['constant', 'linear'], got 'cosine'"),
     ("collector.frames_per_batch=1001",
-     "collector.frames_per_batch: must be a positive multiple of env.num_envs=64, got 1001"),
+     "collector.frames_per_batch: must be a positive multiple of env.num_envs=32, got 1001"),
 ])
 def test_check_config_names_the_bad_setting(override, message):
     assert check_config_error("mdpo", override) == message
