@@ -12,6 +12,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import atari_raw_stepping  # noqa: E402
 
 
+@pytest.mark.slow  # 9 s on a 2-core AMD EPYC: keeps the fast tier under 5 minutes
 def test_ale_vector_alone_is_measured_and_the_files_match(tmp_path):
     result = atari_raw_stepping.main(["--threads", "1", "--rounds", "1", "--seconds", "0.2",
                                       "--envs", "2", "--out", str(tmp_path)])

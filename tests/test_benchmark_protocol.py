@@ -114,6 +114,7 @@ def test_a_recipe_evaluator_starts_from_the_same_episodes_as_the_peers_evaluator
     assert 20 < first < 500 and second != first and ours_second != ours_first
 
 
+@pytest.mark.slow  # 9 s on a 2-core AMD EPYC: keeps the fast tier under 5 minutes
 def test_recipe_summary_names_the_run_that_failed_with_its_error():
     from protocol import recipe_summary
 

@@ -61,7 +61,12 @@ def test_claims_are_found_in_the_phrasings_the_docs_use():
     assert claimed_lines("\nNo claim here, `code` only.") == []
 
 
-@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(DOCS)))
+SLOW_PAGES = {"optim.md"}  # 22 s on a 2-core AMD EPYC: in the slow tier
+
+
+@pytest.mark.parametrize("page", [
+    pytest.param(p, marks=pytest.mark.slow) if p.name in SLOW_PAGES else p for p in PAGES
+], ids=lambda p: str(p.relative_to(DOCS)))
 def test_doc_examples_run_and_print_what_the_page_says(page):
     namespace: dict = {"__name__": "__docs__"}
     for i, (code, claims) in enumerate(page_blocks(page)):

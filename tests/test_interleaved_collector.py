@@ -47,7 +47,8 @@ def _actor(env, hidden=(16,), gain=1.0):
 
 
 @pytest.mark.parametrize(("env_id", "options", "fpb", "gain"), [
-    ("ALE/Breakout-v5", ATARI, 4 * 200, 30.0),  # AleVectorEnv.send: the overlapping path
+    pytest.param("ALE/Breakout-v5", ATARI, 4 * 200, 30.0,  # AleVectorEnv.send: overlapping
+                 marks=pytest.mark.slow),  # 12 s on a 2-core AMD EPYC
     ("CartPole-v1", {}, 4 * 64, 1.0),            # a gymnasium env without send: no overlap
 ])
 def test_per_copy_transitions_are_the_collectors(env_id, options, fpb, gain):
