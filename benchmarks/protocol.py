@@ -29,7 +29,6 @@ from pathlib import Path
 THRESHOLDS = {"CartPole-v1": 475.0, "Acrobot-v1": -100.0, "Pendulum-v1": -200.0}
 EVAL_INTERVAL = 5_000
 EVAL_EPISODES = 10
-EVAL_SEED_OFFSET = 10_000
 EVAL_SEEDING = "env i seeded 10000 + 10·seed + i once, disjoint across seeds"
 EVAL_SEEDING_BEFORE = "envs seeded seed + 10000 once"
 """How result files whose meta.json has no ``eval_seeding`` were evaluated."""
