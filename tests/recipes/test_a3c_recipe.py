@@ -101,7 +101,7 @@ def test_two_workers_update_the_shared_model_and_the_return_rises(tmp_path):
     assert all(n > 50 for n in summary["updates_per_worker"])
     if not rose(summary):
         # Hogwild's interleaving differs from run to run, so the same seed learns at
-        # different speeds: of 44 runs of this command (2026-12-21) the best evaluation
+        # different speeds: of 43 runs of this command (2026-12-21) the best evaluation
         # was 77-500, but one CI run stayed at the initial policy's 10 throughout. A
         # second seed must then learn; broken learning fails both.
         again = run(tmp_path / "again", "seed=1", "collector.total_frames=20000",
