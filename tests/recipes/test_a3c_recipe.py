@@ -86,6 +86,9 @@ def alive(pid: int) -> bool:
     return not Path(f"/proc/{pid}/status").read_text().count("zombie")
 
 
+SHORT_RUN = ("collector.total_frames=20000", "eval.interval_frames=5000")
+
+
 def rose(summary: dict) -> bool:
     """The best evaluation beats the initial policy's (frame 0) by more than 50."""
     return summary["best_eval_return"] > summary["eval_curve"][0][1] + 50
@@ -93,7 +96,7 @@ def rose(summary: dict) -> bool:
 
 @pytest.mark.slow
 def test_two_workers_update_the_shared_model_and_the_return_rises(tmp_path):
-    proc = run(tmp_path / "run", "collector.total_frames=20000", "eval.interval_frames=5000")
+    proc = run(tmp_path / "run", *SHORT_RUN)
     assert proc.returncode == 0, proc.stderr[-2000:]
     summary = summary_of(tmp_path / "run")
     assert summary["workers"] == 2 and summary["frames"] >= 20000
@@ -104,8 +107,7 @@ def test_two_workers_update_the_shared_model_and_the_return_rises(tmp_path):
         # different speeds: of 43 runs of this command (2026-12-21) the best evaluation
         # was 77-500, but one CI run stayed at the initial policy's 10 throughout. A
         # second seed must then learn; broken learning fails both.
-        again = run(tmp_path / "again", "seed=1", "collector.total_frames=20000",
-                    "eval.interval_frames=5000")
+        again = run(tmp_path / "again", "seed=1", *SHORT_RUN)
         assert again.returncode == 0, again.stderr[-2000:]
         retry = summary_of(tmp_path / "again")
         assert rose(retry), (f"seed 0: {summary['eval_curve']}; "
