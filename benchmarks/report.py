@@ -227,8 +227,13 @@ def merge_suites(sources: list[Path], folder: Path) -> dict:
 
 def section(runs: list[dict], meta: dict, folder: Path, docs: Path | None,
             extras: bool = True) -> str:
-    """The markdown the docs show: provenance, tables, curves, extra saved results."""
-    rel = (lambda p: os.path.relpath(p, Path(docs).parent)) if docs else (lambda p: Path(p).name)
+    """The markdown the docs show: provenance, tables, curves, extra saved results, with
+    links relative to ``docs``'s folder (without ``docs``, to ``folder``: ``suite.md``)."""
+    base = Path(docs).parent if docs else Path(folder)
+
+    def rel(path: Path) -> str:
+        return os.path.relpath(path, base)
+
     lines = [
         f"Generated {meta['date']} at commit {meta.get('commit', 'unknown')} by "
         f"`{meta['command']}`.",
@@ -295,10 +300,11 @@ def render(folder: Path, meta: dict, docs: Path | None = None, extras: bool = Tr
     markers(block)  # a bad name fails before anything is written
     runs = load_runs(folder)
     plot(runs, folder)
-    body = section(runs, meta, folder, docs, extras)
+    body = section(runs, meta, folder, None, extras)
     (Path(folder) / "suite.md").write_text(body)
     (Path(folder) / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
     if docs is not None:
+        body = section(runs, meta, folder, docs, extras)
         update_docs(docs, body, block)
     return body
 

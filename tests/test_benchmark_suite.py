@@ -65,6 +65,8 @@ def test_quick_run_of_our_side_writes_jsonl_markdown_png_and_docs(tmp_path):
         assert "≥4,096" in row and "(0/1 reach)" in row
 
     png = out / "curves_CartPole-v1.png"
+    # suite.md links from its own folder, the docs from theirs, both to the same file
+    assert "![curves_CartPole-v1](curves_CartPole-v1.png)" in md
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
 
     text = docs.read_text()
