@@ -13,6 +13,14 @@ best evaluation return, the frame of the first evaluation at or above the protoc
 threshold and the frame from which every later one stays there, the evaluation curve),
 ``table.md`` and ``meta.json`` (date, commit, command, machine). Reported, never
 asserted: what "the default run ends ≥ 475 on 5 of 5 seeds" rests on.
+
+``--final-episodes N`` also scores each run's final policy (its last checkpoint, the
+deterministic action) on N fresh episodes, env ``i`` seeded ``50000 + N·seed + i``, far
+from the training and evaluation envs: the mean and its standard error. A 10-episode
+evaluation of a Pendulum policy has a standard deviation near 30, so "stable at −200"
+can fail on the last evaluation of a policy whose true mean is −150; the N-episode mean
+is the quantity a tuning round can compare without that noise (recipes whose
+checkpoint holds ``actor`` and ``config``: trpo, reps).
 """
 
 from __future__ import annotations
@@ -67,17 +75,54 @@ def seed_record(seed: int, summary: dict) -> dict:
             "eval_curve": summary["eval_curve"]}
 
 
+FINAL_SEED_OFFSET = 50000
+"""Where the final-policy episodes' seeds start (``--final-episodes``)."""
+
+
+def final_policy_return(run_dir: Path, episodes: int, seed: int) -> tuple[float, float]:
+    """The mean return of ``run_dir``'s last checkpointed policy over ``episodes`` fresh
+    episodes (its deterministic action, the config's evaluation step cap), env ``i``
+    seeded ``FINAL_SEED_OFFSET + episodes · seed + i``; and the mean's standard error."""
+    import torch
+
+    from torchrl_mirror.envs import make_env
+    from torchrl_mirror.training.checks import configured_actor, env_options
+    from torchrl_mirror.training.evaluation import episode_returns
+
+    checkpoints = sorted((run_dir / "checkpoints").glob("*.pt"))
+    if not checkpoints:
+        raise SystemExit(f"--final-episodes: no checkpoint in {run_dir / 'checkpoints'}")
+    state = torch.load(checkpoints[-1], map_location="cpu", weights_only=False)
+    if "actor" not in state or "config" not in state:
+        raise SystemExit(f"--final-episodes: {checkpoints[-1].name} has no actor and config "
+                         "(the trpo and reps recipes' checkpoints have them)")
+    cfg = OmegaConf.create(state["config"])
+    env = make_env(cfg.env.id, episodes, seed=FINAL_SEED_OFFSET + episodes * seed,
+                   **env_options(cfg))
+    actor = configured_actor(cfg, env.observation_spec["observation"].shape[-1],
+                             env.action_spec_unbatched)
+    actor.load_state_dict(state["actor"])
+    returns = episode_returns(actor, env, cfg.eval.max_steps, "mode")
+    env.close()
+    sem = returns.std().item() / episodes ** 0.5 if episodes > 1 else float("nan")
+    return returns.mean().item(), sem
+
+
 def table(records: list[dict]) -> str:
     """The markdown table of ``records`` and a line of medians."""
     def frame(x):
         return "never" if x is None else f"{x:,}"
 
-    lines = ["| seed | final eval return | best | first ≥ threshold | stable from | frames/s |",
-             "|---|---|---|---|---|---|"]
+    scored = "final_policy_return" in records[0]
+    lines = ["| seed | final eval return | best | first ≥ threshold | stable from | frames/s |"
+             + (" final policy, N episodes (± s.e.) |" if scored else ""),
+             "|---|---|---|---|---|---|" + ("---|" if scored else "")]
     for r in records:
         lines.append(f"| {r['seed']} | {r['final_eval_return']:.1f} | "
                      f"{r['best_eval_return']:.1f} | {frame(r['first_at_threshold'])} | "
-                     f"{frame(r['stable_from'])} | {r['fps']:,.0f} |")
+                     f"{frame(r['stable_from'])} | {r['fps']:,.0f} |"
+                     + (f" {r['final_policy_return']:.1f} ± {r['final_policy_sem']:.1f} |"
+                        if scored else ""))
     threshold = records[0]["threshold"]
     if threshold is not None:
         ended = sum(r["final_eval_return"] >= threshold for r in records)
@@ -85,6 +130,10 @@ def table(records: list[dict]) -> str:
         fps = statistics.median(r["fps"] for r in records)
         lines.append(f"\nFinal evaluation ≥ {threshold:g} on {ended} of {len(records)} seeds; "
                      f"median final {final:.1f}, median frames/s {fps:,.0f}.")
+    if scored:
+        values = [r["final_policy_return"] for r in records]
+        lines.append(f"Final policy over {records[0]['final_policy_episodes']} episodes: "
+                     f"median {statistics.median(values):.1f}, worst {min(values):.1f}.")
     return "\n".join(lines) + "\n"
 
 
@@ -116,8 +165,12 @@ def main(argv: list[str] | None = None) -> None:
                    help="tabulate a finished sweep folder (subfolders named by seed) "
                         "instead of running one; needs --commit")
     p.add_argument("--commit", default=None, help="with --from-sweep: the commit it ran")
+    p.add_argument("--final-episodes", type=int, default=0,
+                   help="score each run's final policy on this many fresh episodes (0: no)")
     args = p.parse_args(ours)
     seeds = parse_seeds(args.seeds)
+    if args.final_episodes < 0:
+        raise SystemExit(f"--final-episodes: must be ≥ 0, got {args.final_episodes}")
     if args.from_sweep is not None and not args.commit:
         raise SystemExit("--from-sweep needs --commit (the commit the sweep ran on)")
     commit = args.commit or git_commit(args.out)
@@ -130,6 +183,12 @@ def main(argv: list[str] | None = None) -> None:
             raise SystemExit(f"no summary.json for seeds {missing} in the sweep; nothing written")
         records = [seed_record(s, json.loads((sweep / str(s) / "summary.json").read_text()))
                    for s in seeds]
+        if args.final_episodes:
+            for record in records:
+                mean, sem = final_policy_return(sweep / str(record["seed"]),
+                                                args.final_episodes, record["seed"])
+                record |= {"final_policy_return": mean, "final_policy_sem": sem,
+                           "final_policy_episodes": args.final_episodes}
     args.out.mkdir(parents=True, exist_ok=True)
     shown = [a for i, a in enumerate(argv) if not (a == "--from-sweep" or (
         i and argv[i - 1] == "--from-sweep"))]
