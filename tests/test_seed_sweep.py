@@ -53,3 +53,47 @@ def test_bad_seeds_and_a_missing_commit_stop_with_one_line(tmp_path):
         seed_sweep.main(["--recipe", "a3c", "--out", str(tmp_path / "o"),
                          "--from-sweep", str(tmp_path)])
     assert not (tmp_path / "o").exists()
+
+
+def test_final_policy_score_reads_the_last_checkpoint_on_fresh_episodes(tmp_path):
+    """--final-episodes: the last checkpoint's policy (not an earlier one), on episodes
+    seeded by the run's seed, the same score every time it is asked."""
+    import shutil
+
+    import torch
+
+    sys.path.insert(0, str(Path(__file__).parent / "recipes"))
+    from recipe_cli import run_in_process
+
+    run = tmp_path / "3"
+    code, err = run_in_process("trpo", run, "env=pendulum", "seed=3", "env.num_envs=16",
+                               "collector.frames_per_batch=512", "collector.total_frames=1024",
+                               "eval.interval_frames=1024", "checkpoint.interval=1",
+                               "logger.backend=none")
+    assert code == 0, err
+    assert len(list((run / "checkpoints").glob("*.pt"))) == 2
+    mean, sem = seed_sweep.final_policy_return(run, 6, 3)
+    assert (mean, sem) == seed_sweep.final_policy_return(run, 6, 3)
+    assert -200 * 16.3 <= mean <= 0 and sem > 0  # Pendulum's reward is in [-16.3, 0]
+    assert seed_sweep.final_policy_return(run, 6, 4)[0] != mean  # other episodes
+    earlier = tmp_path / "earlier"
+    shutil.copytree(run, earlier)
+    sorted((earlier / "checkpoints").glob("*.pt"))[-1].unlink()
+    assert seed_sweep.final_policy_return(earlier, 6, 3)[0] != mean  # the last one counts
+
+    empty = tmp_path / "empty"
+    (empty / "checkpoints").mkdir(parents=True)
+    with pytest.raises(SystemExit, match="--final-episodes: no checkpoint in"):
+        seed_sweep.final_policy_return(empty, 6, 3)
+    torch.save({"frames": 10}, empty / "checkpoints" / "frames_0000000010.pt")
+    with pytest.raises(SystemExit, match="has no actor and config"):
+        seed_sweep.final_policy_return(empty, 6, 3)
+
+
+def test_the_table_shows_the_final_policy_column_when_scored():
+    record = seed_sweep.seed_record(0, _summary([[0, 20], [10, 500]]))
+    record |= {"final_policy_return": 480.25, "final_policy_sem": 3.5,
+               "final_policy_episodes": 100}
+    text = seed_sweep.table([record])
+    assert text.splitlines()[2].endswith("| 480.2 ± 3.5 |")
+    assert "Final policy over 100 episodes: median 480.2, worst 480.2." in text

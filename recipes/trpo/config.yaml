@@ -67,6 +67,9 @@ loss:
 
 optim:
   max_kl: 0.01               # δ, the trust region's bound on the mean KL
+  max_kl_schedule: constant  # constant | linear: δ annealed to max_kl_final over the
+                             # run's frames (torchrl_mirror/optim/kl_schedule.py)
+  max_kl_final: null         # δ at the last frame with max_kl_schedule=linear
   cg_iterations: 10          # conjugate-gradient iterations (Fisher-vector products)
   cg_damping: 0.1            # F + λI
   fisher_stride: 1           # the Fisher-vector products on every k-th row (1: all)

@@ -30,7 +30,7 @@ from torchrl.objectives.value import GAE
 from torchrl_mirror.envs import VineSampler, make_env
 from torchrl_mirror.models import ACTIVATIONS, make_critic
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, SurrogateLoss
-from torchrl_mirror.optim import MirrorDescent, load_optimizer_state
+from torchrl_mirror.optim import KL_SCHEDULES, MaxKLSchedule, MirrorDescent, load_optimizer_state
 from torchrl_mirror.training import (
     EvalCurve,
     InterleavedCollector,
@@ -101,6 +101,12 @@ def check_config(cfg: DictConfig) -> None:
     for key in ("max_kl", "cg_iterations", "max_backtracks", "fisher_stride", "critic_lr",
                 "critic_epochs", "critic_minibatch"):
         check(cfg.optim[key] > 0, f"optim.{key}", f"must be > 0, got {cfg.optim[key]}")
+    schedule = cfg.optim.get("max_kl_schedule", "constant")
+    check(schedule in KL_SCHEDULES, "optim.max_kl_schedule",
+          f"one of {list(KL_SCHEDULES)}, got {schedule!r}")
+    final = cfg.optim.get("max_kl_final")
+    check(schedule != "linear" or (isinstance(final, (int, float)) and final > 0),
+          "optim.max_kl_final", f"must be > 0 with max_kl_schedule=linear, got {final!r}")
     check(cfg.optim.cg_damping >= 0, "optim.cg_damping", f"must be ≥ 0, got {cfg.optim.cg_damping}")
     check(0 < cfg.optim.backtrack_ratio < 1, "optim.backtrack_ratio",
           f"must be in (0, 1), got {cfg.optim.backtrack_ratio}")
@@ -136,6 +142,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         fisher_stride=cfg.optim.get("fisher_stride", 1),
         backtrack_ratio=cfg.optim.backtrack_ratio, max_backtracks=cfg.optim.max_backtracks,
     )
+    max_kl = MaxKLSchedule(cfg.optim.max_kl, cfg.optim.get("max_kl_final"),
+                           cfg.optim.get("max_kl_schedule", "constant"))  # δ(frames / total)
     critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.optim.critic_lr, fused=True)
 
     # 5. resume: parameters, optimizer states, counters and evaluation curve now; the
@@ -241,6 +249,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             with torch.no_grad():
                 gae(batch)  # writes "advantage" and "value_target"
         flat = batch.reshape(-1)  # after GAE, so the critic's minibatches carry its targets
+        trpo.config.max_kl = max_kl(frames / cfg.collector.total_frames)
         info = trpo.step(batch)  # vine: the all-actions surrogate on advantage_per_action
         if cfg.collector.backend == "ray":
             collector.update_policy_weights_()
@@ -263,7 +272,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         frames = tracker.frames
         tracker.log({key: float(info[key]) for key in
                      ("kl", "surrogate_after", "backtracks", "accepted", "cg_residual")}
-                    | {"policy_entropy": entropy})
+                    | {"policy_entropy": entropy, "max_kl": trpo.config.max_kl})
         if cfg.checkpoint.interval and iteration % cfg.checkpoint.interval == 0:
             checkpoint(runtime())
     final_runtime = runtime()  # before shutdown closes the envs

@@ -11,12 +11,14 @@
 | TRPO's linear algebra | :func:`conjugate_gradient`, :func:`kl_hessian_vector_product` |
 | MDPO's annealed step size t_k (the penalty 1/t_k on D_C) | :class:`ProximalStepSize` |
 | A3C's learning rate annealed over the run's frames (all workers) | :func:`progress_lr_decay` |
+| TRPO's bound δ annealed over the run's frames | :class:`MaxKLSchedule` |
 """
 
 from torchrl_mirror.optim.cg import CGInfo, conjugate_gradient
 from torchrl_mirror.optim.closed_form import ClosedForm, ClosedFormSettings
 from torchrl_mirror.optim.dual_averaging import DualAveraging
 from torchrl_mirror.optim.fisher import flat_grad, kl_hessian_vector_product
+from torchrl_mirror.optim.kl_schedule import KL_SCHEDULES, MaxKLSchedule
 from torchrl_mirror.optim.lr_decay import LR_SCHEDULES, progress_lr_decay
 from torchrl_mirror.optim.mirror_descent import MODES, MirrorDescent
 from torchrl_mirror.optim.proximal import Proximal, ProximalSettings
@@ -58,4 +60,6 @@ __all__ = [
     "OPTIMIZERS",
     "LR_SCHEDULES",
     "progress_lr_decay",
+    "KL_SCHEDULES",
+    "MaxKLSchedule",
 ]
