@@ -113,6 +113,10 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
          "env.backend: ale_vector serves ALE ids (ALE/...), got env.id='CartPole-v1'"),
         ("env.emulator_threads=-1",
          "env.emulator_threads must be an integer ≥ 0 (0: one per core but one), got -1"),
+        ("optim.max_kl_schedule=cosine",
+         "optim.max_kl_schedule: one of ['constant', 'linear'], got 'cosine'"),
+        ("optim.max_kl_schedule=linear",
+         "optim.max_kl_final: must be > 0 with max_kl_schedule=linear, got None"),
     ],
 )
 def test_check_config_names_the_bad_setting(override, message):
@@ -374,3 +378,27 @@ def test_a_resume_that_changes_the_envs_layout_names_the_override(tmp_path):
                                    "collector.total_frames=2048", f"checkpoint.resume={ckpt}")
         assert code != 0 and err.strip().splitlines()[-1] == f"error: {message}"
         assert not (tmp_path / "b").exists()  # nothing half-written
+
+
+def test_the_linear_max_kl_schedule_sets_each_steps_bound_from_the_frames(tmp_path):
+    """optim.max_kl_schedule=linear: iteration k's δ is δ(frames before it / total), logged
+    as max_kl, and no accepted step's KL exceeds it."""
+    import csv
+
+    code, err = run_in_process(
+        "trpo", tmp_path / "run", "env=pendulum", "env.num_envs=16",
+        "collector.frames_per_batch=512", "collector.total_frames=2048",
+        "eval.interval_frames=2048", "optim.max_kl_schedule=linear", "optim.max_kl_final=0.004",
+        "logger.backend=csv")
+    assert code == 0, err
+    scalars = tmp_path / "run" / "trpo" / "scalars" / "train"
+
+    def column(name):
+        with open(scalars / f"{name}.csv") as f:
+            return [(int(row[0]), float(row[1])) for row in csv.reader(f)]
+
+    logged = column("max_kl")
+    assert [frames for frames, _ in logged] == [512, 1024, 1536, 2048]
+    expected = [0.02 + (0.004 - 0.02) * before / 2048 for before in (0, 512, 1024, 1536)]
+    assert [bound for _, bound in logged] == pytest.approx(expected, abs=1e-12)
+    assert all(kl <= bound + 1e-12 for (_, kl), (_, bound) in zip(column("kl"), logged))
