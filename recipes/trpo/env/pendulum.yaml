@@ -22,7 +22,11 @@ loss:
   gae_lambda: 0.95
 
 optim:
-  max_kl: 0.02
+  max_kl: 0.02                # δ at the first frame, annealed linearly to 0.005 at the last:
+  max_kl_schedule: linear     # 20 of 20 tuning seeds (0-4, 10-24) stable at -200 within
+  max_kl_final: 0.005         # 100k frames from a median 61,440 (fixed δ 0.02: 19 of 20,
+                              # 68,608), final policies -153.5 median over 500 episodes
+                              # (-155.9); benchmarks/results/trpo_pendulum_final_policy
   critic_lr: 0.01             # 20 passes in minibatches of 512 (80 Adam steps a batch):
   critic_epochs: 20           # the 128-row minibatches' curves on seeds 0-4 (median
   critic_minibatch: 512       # stable -200 from 61,440 at 100k frames, 5 of 5) at 1.5-1.6x
