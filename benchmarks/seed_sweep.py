@@ -79,15 +79,13 @@ FINAL_SEED_OFFSET = 50000
 """Where the final-policy episodes' seeds start (``--final-episodes``)."""
 
 
-def final_policy_return(run_dir: Path, episodes: int, seed: int) -> tuple[float, float]:
-    """The mean return of ``run_dir``'s last checkpointed policy over ``episodes`` fresh
-    episodes (its deterministic action, the config's evaluation step cap), env ``i``
-    seeded ``FINAL_SEED_OFFSET + episodes · seed + i``; and the mean's standard error."""
+def load_final_actor(run_dir: Path):
+    """The actor of ``run_dir``'s last checkpoint and the run's config (recipes whose
+    checkpoint holds ``actor`` and ``config``: trpo, reps)."""
     import torch
 
     from torchrl_mirror.envs import make_env
     from torchrl_mirror.training.checks import configured_actor, env_options
-    from torchrl_mirror.training.evaluation import episode_returns
 
     checkpoints = sorted((run_dir / "checkpoints").glob("*.pt"))
     if not checkpoints:
@@ -97,11 +95,25 @@ def final_policy_return(run_dir: Path, episodes: int, seed: int) -> tuple[float,
         raise SystemExit(f"--final-episodes: {checkpoints[-1].name} has no actor and config "
                          "(the trpo and reps recipes' checkpoints have them)")
     cfg = OmegaConf.create(state["config"])
-    env = make_env(cfg.env.id, episodes, seed=FINAL_SEED_OFFSET + episodes * seed,
-                   **env_options(cfg))
+    env = make_env(cfg.env.id, 1, seed=0, **env_options(cfg))
     actor = configured_actor(cfg, env.observation_spec["observation"].shape[-1],
                              env.action_spec_unbatched)
+    env.close()
     actor.load_state_dict(state["actor"])
+    return actor, cfg
+
+
+def final_policy_return(run_dir: Path, episodes: int, seed: int) -> tuple[float, float]:
+    """The mean return of ``run_dir``'s last checkpointed policy over ``episodes`` fresh
+    episodes (its deterministic action, the config's evaluation step cap), env ``i``
+    seeded ``FINAL_SEED_OFFSET + episodes · seed + i``; and the mean's standard error."""
+    from torchrl_mirror.envs import make_env
+    from torchrl_mirror.training.checks import env_options
+    from torchrl_mirror.training.evaluation import episode_returns
+
+    actor, cfg = load_final_actor(run_dir)
+    env = make_env(cfg.env.id, episodes, seed=FINAL_SEED_OFFSET + episodes * seed,
+                   **env_options(cfg))
     returns = episode_returns(actor, env, cfg.eval.max_steps, "mode")
     env.close()
     sem = returns.std().item() / episodes ** 0.5 if episodes > 1 else float("nan")

@@ -63,3 +63,27 @@ def test_two_envs_in_one_sweep_are_refused(tmp_path):
                             "eval_curve": [[0, 1.0]]}) + "\n")
     with pytest.raises(SystemExit, match="one env per sweep"):
         sweep_table.row(folder)
+
+
+def test_pool_joins_halves_of_one_round_and_shows_the_final_policy_scores(tmp_path):
+    command = "bash .ci/venv python benchmarks/seed_sweep.py --recipe trpo -- optim.max_kl=0.02"
+    a = _sweep(tmp_path / "d_a", {0: [[0, -900], [5000, -150]]}, command, "Pendulum-v1")
+    b = _sweep(tmp_path / "d_b", {1: [[0, -900], [5000, -250]], 2: [[0, -900], [5000, -190]]},
+               command, "Pendulum-v1")
+    other = _sweep(tmp_path / "e", {3: [[0, -900], [5000, -120]]}, "seed_sweep.py -- x=1",
+                   "Pendulum-v1")
+    for folder, scores in ((a, [-150.0]), (b, [-171.0, -160.0]), (other, [-140.0])):
+        runs = [json.loads(x) for x in (folder / "runs.jsonl").read_text().splitlines()]
+        (folder / "runs.jsonl").write_text("".join(
+            json.dumps(run | {"final_policy_return": score}) + "\n"
+            for run, score in zip(runs, scores, strict=True)))
+    groups = sweep_table.pooled([a, other, b])
+    assert groups == [[a, b], [other]]
+    r = sweep_table.row(groups[0])
+    assert (r["folder"], r["seeds"], r["stable"], r["failing"]) == ("d_a + d_b", 3, 2, [1])
+    assert r["final_policy"] == (-160.0, -171.0)
+    assert sweep_table.table([r]).splitlines()[2].endswith("| -160.0, -171.0 |")
+    unscored = _sweep(tmp_path / "u", {4: [[0, -900]]}, "seed_sweep.py -- y=1", "Pendulum-v1")
+    assert sweep_table.table([r, sweep_table.row(unscored)]).splitlines()[3].endswith("| – |")
+    with pytest.raises(SystemExit, match="--pool: d_a, e have different overrides"):
+        sweep_table.row([a, other])
