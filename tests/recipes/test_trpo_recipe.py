@@ -401,4 +401,5 @@ def test_the_linear_max_kl_schedule_sets_each_steps_bound_from_the_frames(tmp_pa
     assert [frames for frames, _ in logged] == [512, 1024, 1536, 2048]
     expected = [0.02 + (0.004 - 0.02) * before / 2048 for before in (0, 512, 1024, 1536)]
     assert [bound for _, bound in logged] == pytest.approx(expected, abs=1e-12)
-    assert all(kl <= bound + 1e-12 for (_, kl), (_, bound) in zip(column("kl"), logged))
+    pairs = zip(column("kl"), logged, strict=True)
+    assert all(kl <= bound + 1e-12 for (_, kl), (_, bound) in pairs)
