@@ -157,3 +157,35 @@ def test_loading_a_stepper_keeps_this_runs_settings():
     with pytest.raises(ValueError, match="critic_steps must be an integer ≥ 1, got 0"):
         MirrorDescentStepper(stepper.mirror_descent, critic_loss=stepper.critic_loss,
                              critic_optimizer=stepper.critic_optimizer, critic_steps=0)
+
+
+def test_the_trainers_frame_count_drives_the_max_kl_schedule():
+    """MirrorDescentStepper(max_kl_schedule=...): step k of a Trainer runs with δ at the
+    Trainer's frames (those of the batch included); every accepted KL is within it."""
+    from torchrl_mirror.optim import MaxKLSchedule, Proximal
+
+    bounds, kls = [], []
+
+    def make(actor, critic, surrogate):
+        md = MirrorDescent(surrogate, ConditionalDivergenceLoss(actor), max_kl=0.02)
+        stepper = MirrorDescentStepper(
+            md, **_critic(critic),
+            max_kl_schedule=MaxKLSchedule(0.02, final=0.002, kind="linear"))
+        step = stepper.step
+
+        def recording_step(trainer, batch):
+            info = step(trainer, batch)
+            bounds.append(md.config.max_kl)
+            kls.append(float(info["kl"]))
+            return info
+        stepper.step = recording_step
+        return stepper
+
+    _run(make, frames=4 * 256)
+    assert bounds == pytest.approx([0.02 - 0.018 * k / 4 for k in (1, 2, 3, 4)], abs=1e-12)
+    assert all(kl <= bound + 1e-12 for kl, bound in zip(kls, bounds, strict=True))
+    actor = tabular_actor(torch.zeros(8, 3, dtype=torch.float64))
+    proximal = Proximal(SurrogateLoss(actor), ConditionalDivergenceLoss(actor), lr=0.1)
+    with pytest.raises(ValueError, match=r"max_kl_schedule needs a trust-region step .*"
+                                         r"got Proximal"):
+        MirrorDescentStepper(proximal, max_kl_schedule=MaxKLSchedule(0.01))

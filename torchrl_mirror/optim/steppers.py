@@ -48,6 +48,7 @@ from torchrl.trainers import OptimizationStepper
 from torchrl_mirror.objectives import CriticLoss
 from torchrl_mirror.objectives.common import check_positive_int
 from torchrl_mirror.optim.dual_averaging import DualAveraging
+from torchrl_mirror.optim.kl_schedule import MaxKLSchedule
 from torchrl_mirror.optim.mirror_descent import MirrorDescent
 from torchrl_mirror.optim.state import load_optimizer_state
 
@@ -142,12 +143,27 @@ class MirrorDescentStepper(_PolicyStepper):
             policy step (the advantages of the step were computed before it).
         critic_optimizer: the critic's torch optimizer.
         critic_steps: critic gradient steps per Trainer step.
+        max_kl_schedule: a :class:`~torchrl_mirror.optim.MaxKLSchedule` for a trust-region
+            ``mirror_descent``: before each step its bound is set to
+            ``max_kl_schedule(trainer.collected_frames / trainer.total_frames)`` (the
+            Trainer counts the frames of the batch being stepped on), so the Trainer's
+            own frame count drives it and a restored Trainer continues it.
     """
 
     def __init__(self, mirror_descent: MirrorDescent, critic_loss: CriticLoss | None = None,
                  critic_optimizer: torch.optim.Optimizer | None = None,
-                 critic_steps: int = 1) -> None:
+                 critic_steps: int = 1, max_kl_schedule: MaxKLSchedule | None = None) -> None:
         super().__init__(mirror_descent, critic_loss, critic_optimizer, critic_steps)
+        if max_kl_schedule is not None and not hasattr(mirror_descent.config, "max_kl"):
+            raise ValueError("max_kl_schedule needs a trust-region step (mode='trust_region'), "
+                             f"got {type(mirror_descent).__name__}")
+        self.max_kl_schedule = max_kl_schedule
+
+    def step(self, trainer: Any, sub_batch: TensorDictBase) -> TensorDictBase:
+        if self.max_kl_schedule is not None:
+            self.policy_optimizer.config.max_kl = self.max_kl_schedule(
+                trainer.collected_frames / trainer.total_frames)
+        return super().step(trainer, sub_batch)
 
     @property
     def mirror_descent(self) -> MirrorDescent:
