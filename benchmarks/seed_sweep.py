@@ -14,6 +14,12 @@ threshold and the frame from which every later one stays there, the evaluation c
 ``table.md`` and ``meta.json`` (date, commit, command, machine). Reported, never
 asserted: what "the default run ends ≥ 475 on 5 of 5 seeds" rests on.
 
+``--protocol`` runs the suite's settings for the recipe (``benchmarks/run.py``: its
+100,000-frame budget, evaluation every 5,000 frames over 10 episodes, one thread), so a
+tuning round compares with the suite; an override after ``--`` with the same key wins.
+Without it each config's own budget and interval apply (``config_pendulum``: 200,000
+frames, every 10,000).
+
 ``--final-episodes N`` also scores each run's final policy (its last checkpoint, the
 deterministic action) on N fresh episodes, env ``i`` seeded ``50000 + N·seed + i``, far
 from the training and evaluation envs: the mean and its standard error. A 10-episode
@@ -73,6 +79,27 @@ def seed_record(seed: int, summary: dict) -> dict:
             "best_eval_return": summary["best_eval_return"], "threshold": threshold,
             "first_at_threshold": first, "stable_from": stable,
             "eval_curve": summary["eval_curve"]}
+
+
+def protocol_overrides(recipe: str, overrides: list[str]) -> list[str]:
+    """The suite's Hydra overrides for ``recipe`` (``benchmarks/run.py``), then
+    ``overrides``; a key in both keeps the value ``overrides`` gives.
+
+    Example:
+        >>> protocol_overrides("trpo", ["eval.interval_frames=2000", "optim.max_kl=0.02"])[:3]
+        ['collector.total_frames=100000', 'eval.episodes=10', 'threads=1']
+    """
+    from protocol import EVAL_EPISODES, EVAL_INTERVAL
+    from run import FRAMES, OURS
+
+    spec = next((r for r in OURS.values() if r.script == f"recipes/{recipe}/train.py"), None)
+    if spec is None:
+        raise SystemExit(f"--protocol: the suite runs no {recipe!r} recipe")
+    suite = [f"{spec.budget_key}={FRAMES}",
+             *(c.format(interval=EVAL_INTERVAL, episodes=EVAL_EPISODES) for c in spec.common)]
+    given = {o.split("=", 1)[0].lstrip("+~") for o in overrides}
+    return [o for o in suite if o.split("=", 1)[0] not in given | {"logger.backend"}
+            ] + list(overrides)
 
 
 FINAL_SEED_OFFSET = 50000
@@ -177,6 +204,8 @@ def main(argv: list[str] | None = None) -> None:
                    help="tabulate a finished sweep folder (subfolders named by seed) "
                         "instead of running one; needs --commit")
     p.add_argument("--commit", default=None, help="with --from-sweep: the commit it ran")
+    p.add_argument("--protocol", action="store_true",
+                   help="the suite's budget and evaluation (benchmarks/run.py) for the recipe")
     p.add_argument("--final-episodes", type=int, default=0,
                    help="score each run's final policy on this many fresh episodes (0: no)")
     args = p.parse_args(ours)
@@ -189,7 +218,9 @@ def main(argv: list[str] | None = None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         sweep = args.from_sweep or Path(tmp)
         if args.from_sweep is None:
-            run_sweep(args.recipe, seeds, args.config_name, overrides, sweep)
+            run_sweep(args.recipe, seeds, args.config_name,
+                      protocol_overrides(args.recipe, overrides) if args.protocol
+                      else overrides, sweep)
         missing = [s for s in seeds if not (sweep / str(s) / "summary.json").exists()]
         if missing:
             raise SystemExit(f"no summary.json for seeds {missing} in the sweep; nothing written")

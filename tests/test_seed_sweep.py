@@ -97,3 +97,18 @@ def test_the_table_shows_the_final_policy_column_when_scored():
     text = seed_sweep.table([record])
     assert text.splitlines()[2].endswith("| 480.2 ± 3.5 |")
     assert "Final policy over 100 episodes: median 480.2, worst 480.2." in text
+
+
+def test_protocol_overrides_are_the_suites_and_the_users_keys_win():
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import run
+
+    got = seed_sweep.protocol_overrides("trpo", ["eval.interval_frames=2000", "seed=3"])
+    assert got[0] == f"collector.total_frames={run.FRAMES}"
+    assert "eval.episodes=10" in got and "threads=1" in got
+    assert [o for o in got if o.startswith("eval.interval_frames")] == [
+        "eval.interval_frames=2000"]  # the user's value, once
+    assert not any(o.startswith("logger.backend") for o in got)  # seed_sweep sets it
+    assert "eval.interval_frames=5000" in seed_sweep.protocol_overrides("reps", [])
+    with pytest.raises(SystemExit, match="--protocol: the suite runs no 'nosuch' recipe"):
+        seed_sweep.protocol_overrides("nosuch", [])
