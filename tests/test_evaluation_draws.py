@@ -20,15 +20,35 @@ class _Zero(torch.nn.Module):
         return torch.zeros(observation.shape[:-1] + (1,))
 
 
-def test_on_pendulum_the_recipes_evaluation_k_plays_the_peers_start_2k_minus_1():
-    """Both evaluators seed env i with 10000 + 10·seed + i; the recipes' also resets each
-    copy when its 200-step episode ends, so it skips every other start."""
+def test_on_pendulum_both_evaluators_play_the_same_starts_at_every_evaluation():
+    """Both seed env i with 10000 + 10·seed + i and play each env's next start per
+    evaluation (before 2026-12-22 the recipes' evaluator skipped every other start)."""
     actor = TensorDictModule(_Zero(), ["observation"], ["action"])
-    draws = evaluation_draws.replay(actor, "Pendulum-v1", seed=8, evaluations=3, max_steps=200)
-    ours, peers = draws["ours"], draws["peers"]
-    assert ours[0] == pytest.approx(peers[0], abs=1e-5)  # the first evaluation: the same
-    assert ours[1] == pytest.approx(peers[2], abs=1e-5)  # start 3, not start 2
-    assert abs(ours[1] - peers[1]) > 1.0
+    draws = evaluation_draws.replay(actor, "Pendulum-v1", seed=8, evaluations=4, max_steps=200)
+    assert draws["ours"] == pytest.approx(draws["peers"], abs=1e-5)
+    assert len({round(v, 3) for v in draws["ours"]}) == 4  # four different sets of starts
+
+
+def test_on_cartpole_episodes_of_different_lengths_do_not_shift_the_next_starts():
+    """A copy that falls early is reset and plays an ignored episode; the next evaluation
+    still starts from the env's next start, as the peers' evaluator does."""
+    import numpy as np
+    from common import ProtocolEvaluator
+
+    from torchrl_mirror.envs import make_env
+    from torchrl_mirror.models import make_actor
+    from torchrl_mirror.training.evaluation import evaluation_seed, make_evaluator
+
+    torch.manual_seed(1)
+    env = make_env("CartPole-v1", 1, seed=0)
+    actor = make_actor(4, env.action_spec_unbatched, [16], "tanh")
+    ours = make_evaluator(actor, "CartPole-v1", 10, 500, seed=evaluation_seed(3, 10))
+    peers = ProtocolEvaluator("CartPole-v1", 3, 10)
+    act = evaluation_draws.numpy_policy(actor)
+    ours_returns = [ours() for _ in range(4)]
+    peers_returns = [peers(lambda obs: int(np.argmax(act(obs)))) for _ in range(4)]
+    assert ours_returns == pytest.approx(peers_returns, abs=1e-9)
+    assert len(set(ours_returns)) > 1  # CartPole's return is its length: they differ
 
 
 def test_the_table_bolds_evaluations_below_the_threshold_and_counts_them():

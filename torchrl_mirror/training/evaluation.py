@@ -63,6 +63,15 @@ def episode_returns(actor: TensorDictModule, env: EnvBase, max_steps: int,
     Steps one transition at a time and keeps nothing but the running returns, so memory
     stays flat however long the episodes (a pixel rollout of 10,000 steps would hold
     gigabytes). An episode still running at ``max_steps`` counts with its return so far.
+
+    Each copy plays its env's **next start** once per call, as the benchmark protocol's
+    peers do: a copy whose episode ends is reset by the env (and its later episode
+    ignored), but its start-state RNG (gymnasium's ``np_random``) is put back afterwards
+    to where it was when that episode ended, so the next call's reset draws the start
+    right after this one's. Without that, a copy would skip one start per ended episode
+    and the starts a call plays would depend on how long the episodes were. (Envs whose
+    copies are not gymnasium envs in one process, e.g. ale-py's ``AtariVectorEnv``, go on
+    from where they are.)
     """
     if policy not in EVAL_POLICIES:
         raise ValueError(f"eval.policy must be one of {sorted(EVAL_POLICIES)}, got {policy!r}")
@@ -70,17 +79,46 @@ def episode_returns(actor: TensorDictModule, env: EnvBase, max_steps: int,
     device = env.device if env.device is not None else torch.device("cpu")
     returns = torch.zeros(n, dtype=torch.float64, device=device)  # beside the rewards
     finished = torch.zeros(n, dtype=torch.bool, device=device)
+    rngs = start_generators(env)
+    if rngs is not None and len(rngs) != n:
+        rngs = None
+    at_end: list[dict | None] = [None] * n  # each copy's RNG state when its episode ended
     with set_exploration_type(EVAL_POLICIES[policy]):
         td = env.reset()
         for _ in range(max_steps):
+            before = ([None if finished[i] else rng.bit_generator.state
+                       for i, rng in enumerate(rngs)] if rngs is not None else None)
             # finished copies are reset by the env and their later episodes ignored
             step, td = env.step_and_maybe_reset(actor(td))
             reward = step["next", "reward"].reshape(n).double()
             returns += torch.where(finished, torch.zeros_like(reward), reward)
-            finished |= step["next", "done"].reshape(n)
+            done = step["next", "done"].reshape(n)
+            if before is not None:
+                for i in torch.nonzero(done & ~finished).flatten().tolist():
+                    at_end[i] = before[i]  # a step draws no start, its reset does
+            finished |= done
             if finished.all():
                 break
+    if rngs is not None:  # undo the resets of ended episodes: the next call's starts
+        for rng, state in zip(rngs, at_end, strict=True):
+            if state is not None:
+                rng.bit_generator.state = state
     return returns.cpu()
+
+
+def start_generators(env: EnvBase) -> list | None:
+    """The start-state RNGs (``np_random``) of ``env``'s copies, one per copy in batch
+    order, when it wraps gymnasium envs stepped in this process (a ``SyncVectorEnv``
+    under TorchRL's ``GymWrapper``, transforms aside); otherwise ``None``."""
+    import gymnasium as gym
+    from torchrl.envs import GymWrapper, TransformedEnv
+
+    while isinstance(env, TransformedEnv):
+        env = env.base_env
+    inner = getattr(env, "_env", None) if isinstance(env, GymWrapper) else None
+    if not isinstance(inner, gym.vector.SyncVectorEnv):
+        return None
+    return [copy_.unwrapped.np_random for copy_ in inner.envs]
 
 
 @torch.no_grad()
