@@ -13,11 +13,12 @@ with the recipes' evaluator (``torchrl_mirror.training.make_evaluator`` with
 the start states each evaluation draws: if every good policy falls below the threshold
 at a seed's last evaluation, no training config can make that seed "stable".
 
-The two evaluators seed the same envs but draw differently: the peers' plays each env's
-next start at every evaluation, the recipes' evaluator resets every copy at the start of
-an evaluation and again when its episode ends, so on Pendulum (200-step episodes, all
-copies ending together) its evaluation k plays start 2k − 1. Writes
-``evaluation_draws.json`` and ``.md`` (commit, command, machine). Reported, never
+Both evaluators seed the same envs and play each env's next start at every evaluation.
+Until 2026-12-22 the recipes' evaluator did not: it reset each copy again when its
+episode ended and did not undo that draw, so on Pendulum (200-step episodes, all copies
+ending together) its evaluation k played start 2k − 1
+(``benchmarks/results/pendulum_evaluation_draws``, commit ccee429, shows that state).
+Writes ``evaluation_draws.json`` and ``.md`` (commit, command, machine). Reported, never
 asserted.
 """
 

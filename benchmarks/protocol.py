@@ -5,7 +5,9 @@ Frames are environment transitions summed over parallel envs. Evaluations happen
 deterministic policy on separate envs, env ``i`` seeded ``10000 + 10·seed + i`` once (runs
 with different seeds evaluate on disjoint envs; before 2026-12-21 it was ``seed + 10000 + i``,
 ``EVAL_SEEDING_BEFORE``, which made seeds s and s + 1 share 9 of their 10 envs), and each
-evaluation plays new starts; evaluation time is excluded from training time.
+evaluation plays each env's next start (ours and the peers' the same starts since
+2026-12-22; before, ours skipped a start per ended episode); evaluation time is excluded
+from training time.
 Frames-to-threshold is reported as the first evaluation at or above the threshold and as
 the frame from which every later evaluation stays there.
 

@@ -8,11 +8,11 @@ deterministic policy, one on each of ``episodes`` separate envs, at frame 0 and 
 update boundary at or after every ``interval`` frames, and once more at the end. Env ``i``
 is seeded ``10000 + episodes·seed + i`` once, by a reset when the evaluator is made (so runs
 with different seeds evaluate on disjoint envs), and every evaluation plays each env's next
-start. The recipes' evaluation envs (``torchrl_mirror.training.make_evaluator``) are seeded
-the same way and their first evaluation plays the same episodes (tested), but they reset
-each copy again when its episode ends, so their later evaluations draw other starts from
-the same seeds (on Pendulum, evaluation k plays start 2k − 1; ``benchmarks/evaluation_draws.py``).
-Time spent evaluating is kept out of the training wall time.
+start, as the recipes' evaluation envs do (``torchrl_mirror.training.make_evaluator``): for
+the same seed, both play the same starts at every evaluation (tested on Pendulum and
+CartPole, ``tests/test_evaluation_draws.py``; before 2026-12-22 the recipes' evaluator
+skipped a start for every episode that ended, ``benchmarks/evaluation_draws.py``). Time
+spent evaluating is kept out of the training wall time.
 """
 
 from __future__ import annotations
