@@ -1,8 +1,7 @@
 r"""The trust region's bound δ as a function of the run's progress.
 
-TRPO keeps δ fixed (Schulman et al. 2015). Late in a run the policy is near a local
-optimum and each full-size step still moves it by δ in KL, so its deterministic action
-keeps jittering around the optimum from batch to batch. :class:`MaxKLSchedule` anneals δ
+TRPO keeps δ fixed (Schulman et al. 2015), so late in a run each accepted step can still
+move the policy by up to δ in KL around what it has found. :class:`MaxKLSchedule` anneals δ
 linearly from ``initial`` to ``final`` over the run, as A3C anneals its learning rate
 (:func:`~torchrl_mirror.optim.progress_lr_decay`) and MDPO its step size
 (:class:`~torchrl_mirror.optim.ProximalStepSize`):

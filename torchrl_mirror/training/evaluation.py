@@ -79,15 +79,16 @@ def episode_returns(actor: TensorDictModule, env: EnvBase, max_steps: int,
     device = env.device if env.device is not None else torch.device("cpu")
     returns = torch.zeros(n, dtype=torch.float64, device=device)  # beside the rewards
     finished = torch.zeros(n, dtype=torch.bool, device=device)
-    rngs = start_generators(env)
+    rngs = _start_generators(env)
     if rngs is not None and len(rngs) != n:
         rngs = None
     at_end: list[dict | None] = [None] * n  # each copy's RNG state when its episode ended
     with set_exploration_type(EVAL_POLICIES[policy]):
         td = env.reset()
         for _ in range(max_steps):
-            before = ([None if finished[i] else rng.bit_generator.state
-                       for i, rng in enumerate(rngs)] if rngs is not None else None)
+            before = ([None if ended else rng.bit_generator.state
+                       for rng, ended in zip(rngs, finished.tolist(), strict=True)]
+                      if rngs is not None else None)
             # finished copies are reset by the env and their later episodes ignored
             step, td = env.step_and_maybe_reset(actor(td))
             reward = step["next", "reward"].reshape(n).double()
@@ -106,7 +107,7 @@ def episode_returns(actor: TensorDictModule, env: EnvBase, max_steps: int,
     return returns.cpu()
 
 
-def start_generators(env: EnvBase) -> list | None:
+def _start_generators(env: EnvBase) -> list | None:
     """The start-state RNGs (``np_random``) of ``env``'s copies, one per copy in batch
     order, when it wraps gymnasium envs stepped in this process (a ``SyncVectorEnv``
     under TorchRL's ``GymWrapper``, transforms aside); otherwise ``None``."""
