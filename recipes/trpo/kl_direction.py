@@ -28,6 +28,12 @@ enters the proximal step to first order; TRPO's only through the line search).
     python recipes/trpo/kl_direction.py --recipe mdpo --config-name config_minatar \
         --seeds 0 1 2 3 4 --out outputs/kl_direction/minatar_mdpo -- checkpoint.interval=0
     python recipes/trpo/kl_direction.py --plot-only RUN_DIR [RUN_DIR ...] --out DIR
+    python recipes/trpo/kl_direction.py --config-name config_atari --seeds 3 \
+        --pool-with benchmarks/results/kl_direction_breakout/kl_direction.json --out DIR
+
+``--pool-with`` adds the runs of earlier analyses (their ``kl_direction.json``) to the
+comparison, so seeds trained in different sessions are tested together; the plot shows
+only the run folders at hand.
 
 Arguments after ``--`` are passed to every training run as overrides.
 """
@@ -36,6 +42,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -184,6 +191,37 @@ def comparison_table(per_run: list[dict], action_names: list[str] | None) -> dic
     return table
 
 
+def pooled_runs(results: list[Path], current: list[dict], final_episodes: int) -> list[dict]:
+    """The ``per_run`` records of earlier analyses, each marked with the file it came from.
+
+    Raises ``ValueError`` when a record's direction and seed (from its folder name,
+    ``<direction>_seed<seed>[_suffix]``) are already among ``current`` or in another pooled
+    file (one seed counted twice), or when a file scored its final policies on a different
+    number of episodes."""
+
+    def key(record: dict) -> tuple[str, str]:
+        name = Path(record["dir"]).name
+        match = re.search(r"_seed(\d+)", name)
+        return record["direction"], (f"seed {match.group(1)}" if match else name)
+
+    seen = {key(r): "the runs of this analysis" for r in current}
+    pooled = []
+    for path in results:
+        result = json.loads(Path(path).read_text())
+        if result.get("final_episodes") != final_episodes:
+            raise ValueError(f"--pool-with {path}: its final policies were scored on "
+                             f"{result.get('final_episodes')} episodes, this analysis on "
+                             f"{final_episodes} (--final-episodes)")
+        for record in result["per_run"]:
+            if key(record) in seen:
+                direction, seed = key(record)
+                raise ValueError(f"--pool-with {path}: the {direction} run of {seed} is "
+                                 f"also in {seen[key(record)]}")
+            seen[key(record)] = str(path)
+            pooled.append({**record, "pooled_from": str(path)})
+    return pooled
+
+
 def to_markdown(table: dict) -> str:
     """The comparison as a markdown table: per direction mean ± standard error (n), and
     reverse − forward with its interval and p-value."""
@@ -261,7 +299,18 @@ def main() -> None:
                         help="e.g. NOOP FIRE RIGHT LEFT for Breakout")
     parser.add_argument("--final-episodes", type=int, default=32,
                         help="sampled episodes of each run's final policy (0: skip)")
+    parser.add_argument("--pool-with", type=Path, nargs="+", default=[],
+                        help="earlier kl_direction.json files whose runs join the comparison")
     args = parser.parse_args(argv)
+    for path in args.pool_with:  # before any training: a typo costs nothing
+        if not path.is_file():
+            parser.error(f"--pool-with {path}: no such file")
+    planned = [] if args.plot_only else [  # the runs this invocation will train
+        {"dir": f"{d}_seed{seed}", "direction": d} for d in DIRECTIONS for seed in args.seeds]
+    try:
+        pooled_runs(args.pool_with, planned, args.final_episodes)
+    except ValueError as error:
+        parser.error(str(error))
     args.out.mkdir(parents=True, exist_ok=True)
     commit = git_commit()  # before the runs: the code they ran
     run_dirs = args.plot_only or run_all(args.config_name, args.seeds, args.out, overrides,
@@ -275,20 +324,25 @@ def main() -> None:
                                          if args.final_episodes > 0 else None),
                 "final_policy_entropy": r["behaviour"][-1]["policy_entropy"],
                 "late_action_shares": late_action_shares(r["behaviour"])} for r in runs]
+    try:
+        per_run += pooled_runs(args.pool_with, per_run, args.final_episodes)
+    except ValueError as error:
+        parser.error(str(error))
     table = {
         d: {
             "final_eval_return": [r["final_eval_return"] for r in runs if r["direction"] == d],
             "best_eval_return": [r["best_eval_return"] for r in runs if r["direction"] == d],
             "final_policy_entropy": [r["behaviour"][-1]["policy_entropy"]
                                      for r in runs if r["direction"] == d],
-        }
+        }  # the run folders at hand; per_run and the comparison add the pooled runs
         for d in DIRECTIONS
     }
     comparison = comparison_table(per_run, args.action_names)
     (args.out / "kl_direction.json").write_text(json.dumps(
         {"command": " ".join(["python recipes/trpo/kl_direction.py", *sys.argv[1:]]),
          ("analysed_at_commit" if args.plot_only else "commit"): commit,
-         "runs": [r["dir"] for r in runs], "by_direction": table, "per_run": per_run,
+         "runs": [r["dir"] for r in runs], "pooled_with": [str(p) for p in args.pool_with],
+         "by_direction": table, "per_run": per_run,
          "comparison": comparison,
          "final_episodes": args.final_episodes, "late_fraction": LATE_FRACTION}, indent=1))
     (args.out / "kl_direction.md").write_text(to_markdown(comparison))

@@ -60,3 +60,39 @@ def test_the_table_compares_every_quantity_and_every_action():
     markdown = kl.to_markdown(table)
     assert len(markdown.strip().splitlines()) == 2 + 4
     assert "| final sampled return | 1.5 ± 0.5 (2) | 3.5 ± 0.5 (2) | +2 |" in markdown
+
+
+def _analysis(path, runs, final_episodes=32):
+    import json
+
+    path.write_text(json.dumps({"final_episodes": final_episodes, "per_run": [
+        {"dir": f"outputs/x/{d}_seed{s}{suffix}", "direction": d, "final_sampled_return": r,
+         "final_policy_entropy": 0.5, "late_action_shares": [0.5, 0.5]}
+        for d, s, suffix, r in runs]}))
+    return path
+
+
+def test_pooled_runs_join_the_comparison_with_their_source(tmp_path):
+    earlier = _analysis(tmp_path / "a.json", [("forward", 0, "", 1.0),
+                                              ("reverse", 0, "_resumed", 3.0)])
+    current = [{"dir": "out/forward_seed3", "direction": "forward", "final_sampled_return": 2.0,
+                "final_policy_entropy": 0.5, "late_action_shares": [0.5, 0.5]},
+               {"dir": "out/reverse_seed3", "direction": "reverse", "final_sampled_return": 5.0,
+                "final_policy_entropy": 0.5, "late_action_shares": [0.5, 0.5]}]
+    pooled = kl.pooled_runs([earlier], current, 32)
+    assert [r["pooled_from"] for r in pooled] == [str(earlier)] * 2
+    table = kl.comparison_table(current + pooled, None)["final sampled return"]
+    assert table["forward"] == [2.0, 1.0] and table["reverse"] == [5.0, 3.0]
+    assert table["difference"] == pytest.approx(2.5)  # 4.0 - 1.5
+
+
+def test_pooling_refuses_a_seed_counted_twice_or_other_episode_counts(tmp_path):
+    earlier = _analysis(tmp_path / "a.json", [("forward", 1, "_resumed", 1.0)])
+    again = _analysis(tmp_path / "b.json", [("forward", 1, "", 2.0)])
+    twice = r"b\.json: the forward run of seed 1 is also in .*a\.json"
+    with pytest.raises(ValueError, match=twice):
+        kl.pooled_runs([earlier, again], [], 32)
+    with pytest.raises(ValueError, match="scored on 32 episodes, this analysis on 16"):
+        kl.pooled_runs([earlier], [], 16)
+    assert len(kl.pooled_runs([earlier], [{"dir": "o/reverse_seed1", "direction": "reverse"}],
+                              32)) == 1  # the other direction of the same seed is fine
