@@ -192,7 +192,8 @@ def comparison_table(per_run: list[dict], action_names: list[str] | None) -> dic
 
 
 def pooled_runs(results: list[Path], current: list[dict], final_episodes: int) -> list[dict]:
-    """The ``per_run`` records of earlier analyses, each marked with the file it came from.
+    """The ``per_run`` records of earlier analyses, each marked with the file it came from
+    (a record that a file itself pooled keeps its first ``pooled_from``).
 
     Raises ``ValueError`` when a record's direction and seed (from its folder name,
     ``<direction>_seed<seed>[_suffix]``) are already among ``current`` or in another pooled
@@ -218,7 +219,7 @@ def pooled_runs(results: list[Path], current: list[dict], final_episodes: int) -
                 raise ValueError(f"--pool-with {path}: the {direction} run of {seed} is "
                                  f"also in {seen[key(record)]}")
             seen[key(record)] = str(path)
-            pooled.append({**record, "pooled_from": str(path)})
+            pooled.append({"pooled_from": str(path), **record})  # keeps an earlier source
     return pooled
 
 

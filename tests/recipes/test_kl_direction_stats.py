@@ -96,3 +96,15 @@ def test_pooling_refuses_a_seed_counted_twice_or_other_episode_counts(tmp_path):
         kl.pooled_runs([earlier], [], 16)
     assert len(kl.pooled_runs([earlier], [{"dir": "o/reverse_seed1", "direction": "reverse"}],
                               32)) == 1  # the other direction of the same seed is fine
+
+
+def test_a_pooled_file_that_pooled_earlier_runs_keeps_their_source(tmp_path):
+    import json
+
+    first = _analysis(tmp_path / "a.json", [("forward", 0, "", 1.0)])
+    second = tmp_path / "b.json"
+    second.write_text(json.dumps({"final_episodes": 32, "per_run": [
+        *kl.pooled_runs([first], [], 32),
+        {"dir": "o/forward_seed3", "direction": "forward", "final_sampled_return": 2.0}]}))
+    sources = [r["pooled_from"] for r in kl.pooled_runs([second], [], 32)]
+    assert sources == [str(first), str(second)]
