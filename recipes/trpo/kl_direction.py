@@ -197,8 +197,16 @@ def pooled_runs(results: list[Path], current: list[dict], final_episodes: int) -
 
     Raises ``ValueError`` when a record's direction and seed (from its folder name,
     ``<direction>_seed<seed>[_suffix]``) are already among ``current`` or in another pooled
-    file (one seed counted twice), or when a file scored its final policies on a different
-    number of episodes."""
+    file (one seed counted twice), when a file scored its final policies on a different
+    number of episodes, or when a record's env (or, for files from before records named
+    it, its number of actions) differs from the current runs'."""
+
+    def actions(record: dict) -> int | None:
+        shares = record.get("late_action_shares")
+        return len(shares) if shares else None
+
+    envs = {r["env"] for r in current if r.get("env")}
+    action_counts = {actions(r) for r in current if actions(r)}
 
     def key(record: dict) -> tuple[str, str]:
         name = Path(record["dir"]).name
@@ -214,6 +222,13 @@ def pooled_runs(results: list[Path], current: list[dict], final_episodes: int) -
                              f"{result.get('final_episodes')} episodes, this analysis on "
                              f"{final_episodes} (--final-episodes)")
         for record in result["per_run"]:
+            if envs and record.get("env") and record["env"] not in envs:
+                raise ValueError(f"--pool-with {path}: run {record['dir']} is on "
+                                 f"{record['env']}, this analysis on {', '.join(envs)}")
+            if action_counts and actions(record) and actions(record) not in action_counts:
+                raise ValueError(f"--pool-with {path}: run {record['dir']} has "
+                                 f"{actions(record)} actions, this analysis's runs "
+                                 f"{', '.join(map(str, action_counts))}")
             if key(record) in seen:
                 direction, seed = key(record)
                 raise ValueError(f"--pool-with {path}: the {direction} run of {seed} is "
@@ -318,7 +333,8 @@ def main() -> None:
                                          RECIPES[args.recipe])
     runs = [load(d) for d in run_dirs]
     plot(runs, args.out / "kl_direction.png", args.action_names)
-    per_run = [{"dir": r["dir"], "direction": r["direction"], "frames": r["frames"],
+    per_run = [{"dir": r["dir"], "direction": r["direction"], "env": r.get("env"),
+                "frames": r["frames"],
                 "final_eval_return": r["final_eval_return"],
                 "final_sampled_return": (final_sampled_return(Path(r["dir"]),
                                                               args.final_episodes)

@@ -108,3 +108,20 @@ def test_a_pooled_file_that_pooled_earlier_runs_keeps_their_source(tmp_path):
         {"dir": "o/forward_seed3", "direction": "forward", "final_sampled_return": 2.0}]}))
     sources = [r["pooled_from"] for r in kl.pooled_runs([second], [], 32)]
     assert sources == [str(first), str(second)]
+
+
+def test_pooling_refuses_runs_of_another_game(tmp_path):
+    import json
+
+    other = tmp_path / "invaders.json"
+    other.write_text(json.dumps({"final_episodes": 32, "per_run": [
+        {"dir": "o/forward_seed0", "direction": "forward", "env": "ALE/SpaceInvaders-v5",
+         "late_action_shares": [1 / 6] * 6}]}))
+    breakout = [{"dir": "o/forward_seed3", "direction": "forward", "env": "ALE/Breakout-v5",
+                 "late_action_shares": [0.25] * 4}]
+    with pytest.raises(ValueError, match="on ALE/SpaceInvaders-v5, this analysis on "
+                                         "ALE/Breakout-v5"):
+        kl.pooled_runs([other], breakout, 32)
+    older = _analysis(tmp_path / "old.json", [("forward", 0, "", 1.0)])  # no env, 2 actions
+    with pytest.raises(ValueError, match="has 2 actions, this analysis's runs 4"):
+        kl.pooled_runs([older], breakout, 32)
