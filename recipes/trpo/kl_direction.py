@@ -191,6 +191,19 @@ def comparison_table(per_run: list[dict], action_names: list[str] | None) -> dic
     return table
 
 
+def planned_env(train: Path, config: str, overrides: list[str]) -> str | None:
+    """The env id the training runs will use: the recipe's config composed by Hydra with
+    the overrides, as train.py composes it (``None`` if it does not compose here; the
+    training then reports why)."""
+    from hydra import compose, initialize_config_dir
+
+    try:
+        with initialize_config_dir(str(train.resolve().parent), version_base=None):
+            return str(compose(config, overrides=overrides).env.id)
+    except Exception:  # noqa: BLE001 - any failure is train.py's to report
+        return None
+
+
 def pooled_runs(results: list[Path], current: list[dict], final_episodes: int) -> list[dict]:
     """The ``per_run`` records of earlier analyses, each marked with the file it came from
     (a record that a file itself pooled keeps its first ``pooled_from``).
@@ -321,8 +334,11 @@ def main() -> None:
     for path in args.pool_with:  # before any training: a typo costs nothing
         if not path.is_file():
             parser.error(f"--pool-with {path}: no such file")
+    env = None if args.plot_only or not args.pool_with else planned_env(
+        RECIPES[args.recipe], args.config_name, overrides)
     planned = [] if args.plot_only else [  # the runs this invocation will train
-        {"dir": f"{d}_seed{seed}", "direction": d} for d in DIRECTIONS for seed in args.seeds]
+        {"dir": f"{d}_seed{seed}", "direction": d, "env": env}
+        for d in DIRECTIONS for seed in args.seeds]
     try:
         pooled_runs(args.pool_with, planned, args.final_episodes)
     except ValueError as error:

@@ -125,3 +125,29 @@ def test_pooling_refuses_runs_of_another_game(tmp_path):
     older = _analysis(tmp_path / "old.json", [("forward", 0, "", 1.0)])  # no env, 2 actions
     with pytest.raises(ValueError, match="has 2 actions, this analysis's runs 4"):
         kl.pooled_runs([older], breakout, 32)
+
+
+def test_the_planned_env_is_the_composed_config_s_so_pooling_checks_it_before_training():
+    train = kl.RECIPES["trpo"]
+    assert kl.planned_env(train, "config_atari", ["threads=1"]) == "ALE/Breakout-v5"
+    assert kl.planned_env(train, "config_atari", ["env.id=ALE/SpaceInvaders-v5"]) == (
+        "ALE/SpaceInvaders-v5")
+    assert kl.planned_env(train, "no_such_config", []) is None
+
+
+def test_the_cli_refuses_another_game_s_runs_before_training(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    other = tmp_path / "invaders.json"
+    other.write_text(json.dumps({"final_episodes": 32, "per_run": [
+        {"dir": "o/forward_seed0", "direction": "forward", "env": "ALE/SpaceInvaders-v5"}]}))
+    proc = subprocess.run([sys.executable, str(kl.TRAIN.with_name("kl_direction.py")),
+                           "--config-name", "config_atari", "--seeds", "3", "--out",
+                           str(tmp_path / "out"), "--pool-with", str(other)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1].endswith(
+        "on ALE/SpaceInvaders-v5, this analysis on ALE/Breakout-v5")
+    assert not (tmp_path / "out").exists()  # nothing trained, nothing written
