@@ -242,11 +242,11 @@ def pooled_runs(results: list[Path], current: list[dict], final_episodes: int) -
                 raise ValueError(f"--pool-with {path}: run {record['dir']} has "
                                  f"{actions(record)} actions, this analysis's runs "
                                  f"{', '.join(map(str, action_counts))}")
-            if key(record) in seen:
-                direction, seed = key(record)
-                raise ValueError(f"--pool-with {path}: the {direction} run of {seed} is "
-                                 f"also in {seen[key(record)]}")
-            seen[key(record)] = str(path)
+            run = key(record)
+            if run in seen:
+                raise ValueError(f"--pool-with {path}: the {run[0]} run of {run[1]} is "
+                                 f"also in {seen[run]}")
+            seen[run] = str(path)
             pooled.append({"pooled_from": str(path), **record})  # keeps an earlier source
     return pooled
 
