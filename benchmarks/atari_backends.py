@@ -40,6 +40,10 @@ BACKENDS = {  # name → the recipe overrides that select it
     "gymnasium": ["env.backend=gymnasium"],
     "ale_vector": ["env.backend=ale_vector"],
     "ale_vector_interleave2": ["env.backend=ale_vector", "collector.interleave=2"],
+    # the update (GAE, TRPO step, critic fit) on every core, the collection on one thread
+    "gymnasium_update_all_cores": ["env.backend=gymnasium", "update_threads=0"],
+    "ale_vector_interleave2_update_all_cores": ["env.backend=ale_vector",
+                                                "collector.interleave=2", "update_threads=0"],
 }
 
 

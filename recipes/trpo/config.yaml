@@ -12,7 +12,9 @@ defaults:
 
 seed: 0
 device: auto                 # auto (CUDA when present, else CPU) | cpu | cuda
-threads: 1                   # torch CPU threads
+threads: 1                   # torch CPU threads (while collecting)
+update_threads: null         # torch threads of the update (GAE, TRPO step, critic fit), when
+                             # the emulators wait: null (as threads) | 0 (one per core) | n
 
 env:
   id: CartPole-v1            # any gymnasium id; ALE/... ids get the report's pixel pipeline.

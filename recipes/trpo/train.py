@@ -57,7 +57,9 @@ from torchrl_mirror.training import (
     runtime_state,
     save_checkpoint,
     saved_runtime,
+    torch_threads,
     training_env_options,
+    update_threads,
 )
 
 
@@ -91,6 +93,10 @@ def check_config(cfg: DictConfig) -> None:
               "collector.interleave", "needs collector.backend=local and sampling=single_path")
         check(cfg.env.num_envs % interleave == 0, "collector.interleave",
               f"must divide env.num_envs={cfg.env.num_envs}, got {interleave}")
+    threads = cfg.get("update_threads")
+    check(threads is None or (isinstance(threads, int) and not isinstance(threads, bool)
+                              and threads >= 0), "update_threads",
+          f"null (as threads), 0 (one per core) or an integer ≥ 1, got {threads!r}")
     check(cfg.model.activation in ACTIVATIONS, "model.activation",
           f"one of {sorted(ACTIVATIONS)}, got {cfg.model.activation!r}")
     check(0 < cfg.loss.gamma <= 1, "loss.gamma", f"must be in (0, 1], got {cfg.loss.gamma}")
@@ -114,7 +120,8 @@ def check_config(cfg: DictConfig) -> None:
 
 def train(cfg: DictConfig, run: RunFolder) -> dict:
     torch.manual_seed(cfg.seed)
-    torch.set_num_threads(cfg.threads)
+    torch.set_num_threads(cfg.threads)  # the collection's; the update's below
+    update_pool = update_threads(cfg.get("update_threads"), threads=cfg.threads)
     device = resolve_device(cfg.device)
 
     # 1. environments: training copies (in collector.interleave groups, stepped in turn),
@@ -245,17 +252,18 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     for batch in batches:
         new_frames = vine.last_frames if cfg.sampling == "vine" else batch.numel()
         iteration += 1
-        if cfg.sampling == "single_path":
-            with torch.no_grad():
-                gae(batch)  # writes "advantage" and "value_target"
-        flat = batch.reshape(-1)  # after GAE, so the critic's minibatches carry its targets
-        trpo.config.max_kl = max_kl(frames / cfg.collector.total_frames)
-        info = trpo.step(batch)  # vine: the all-actions surrogate on advantage_per_action
-        if cfg.collector.backend == "ray":
-            collector.update_policy_weights_()
-        if cfg.sampling == "single_path":
-            fit_critic(critic_loss, critic_optim, flat, cfg.optim.critic_epochs,
-                       cfg.optim.critic_minibatch)
+        with torch_threads(update_pool):  # the emulators wait: every core can serve it
+            if cfg.sampling == "single_path":
+                with torch.no_grad():
+                    gae(batch)  # writes "advantage" and "value_target"
+            flat = batch.reshape(-1)  # after GAE: the critic's minibatches carry its targets
+            trpo.config.max_kl = max_kl(frames / cfg.collector.total_frames)
+            info = trpo.step(batch)  # vine: the all-actions surrogate on advantage_per_action
+            if cfg.collector.backend == "ray":
+                collector.update_policy_weights_()
+            if cfg.sampling == "single_path":
+                fit_critic(critic_loss, critic_optim, flat, cfg.optim.critic_epochs,
+                           cfg.optim.critic_minibatch)
         # what the policy does: its mean entropy and the share of each action in the batch
         with torch.no_grad():
             entropy = surrogate.current_dist(flat).entropy().mean().item()

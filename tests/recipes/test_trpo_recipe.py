@@ -113,6 +113,10 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
          "env.backend: ale_vector serves ALE ids (ALE/...), got env.id='CartPole-v1'"),
         ("env.emulator_threads=-1",
          "env.emulator_threads must be an integer ≥ 0 (0: one per core but one), got -1"),
+        ("update_threads=-1",
+         "update_threads: null (as threads), 0 (one per core) or an integer ≥ 1, got -1"),
+        ("update_threads=two",
+         "update_threads: null (as threads), 0 (one per core) or an integer ≥ 1, got 'two'"),
         ("optim.max_kl_schedule=cosine",
          "optim.max_kl_schedule: one of ['constant', 'linear'], got 'cosine'"),
         ("optim.max_kl_schedule=linear",
@@ -192,11 +196,12 @@ def test_pendulum_gaussian_policy_improves(tmp_path):
 @pytest.mark.parametrize("interleave", [1, 2])
 def test_the_native_atari_backend_trains_and_resumes_with_new_episodes(tmp_path, interleave):
     """config_atari with env.backend=ale_vector, by TorchRL's Collector or in two
-    interleaved groups: the report's policy trains on AtariVectorEnv's frames, and a
+    interleaved groups (then with the update on every core, as env=breakout_native): the
+    report's policy trains on AtariVectorEnv's frames, and a
     resume from a checkpoint continues the networks and says that the emulators start new
     episodes."""
     tiny = ["env.backend=ale_vector", "env.emulator_threads=1", "env.num_envs=2",
-            f"collector.interleave={interleave}",
+            f"collector.interleave={interleave}", f"update_threads={interleave - 1}",
             "collector.frames_per_batch=64", "eval.interval_frames=128", "eval.episodes=1",
             "eval.max_steps=20", "optim.critic_epochs=1", "logger.backend=none",
             "checkpoint.interval=1"]
@@ -218,7 +223,9 @@ def test_the_native_atari_backend_trains_and_resumes_with_new_episodes(tmp_path,
 def test_breakout_native_is_the_reports_setup_on_the_interleaved_native_backend():
     native, report = compose("trpo", "env=breakout_native"), compose("trpo", "env=breakout")
     assert native.env.backend == "ale_vector" and native.collector.interleave == 2
+    assert native.update_threads == 0 and report.update_threads is None
     native.env.backend, native.collector.interleave = "gymnasium", 1
+    native.update_threads = None
     assert native == report  # nothing else differs from env=breakout
     recipe("trpo").check_config(compose("trpo", "env=breakout_native"))
 

@@ -49,6 +49,7 @@ from torchrl_mirror.training.resume import (
 )
 from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve, frames_to_threshold
+from torchrl_mirror.training.threads import available_cores, torch_threads, update_threads
 from torchrl_mirror.training.tracker import (
     LOGGER_BACKENDS,
     Tracker,
@@ -102,6 +103,9 @@ __all__ = [
     "resolve_device",
     "configured_actor",
     "fit_critic",
+    "available_cores",
+    "torch_threads",
+    "update_threads",
     "WorkerPool",
     "WorkerControl",
     "WorkerError",

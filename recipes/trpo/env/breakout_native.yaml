@@ -16,3 +16,5 @@ env:
 
 collector:
   interleave: 2
+
+update_threads: 0   # the update on every core: the emulators wait for it (docs/trpo.md)
