@@ -2,9 +2,11 @@
 # env=breakout (the report's setup) on the native backend: ale-py's C++ AtariVectorEnv as
 # one TorchRL env (env.backend=ale_vector) and the copies in two groups stepped in turn,
 # one group's emulators running while the policy acts on the other (collector.interleave).
-# On the 2-core Intel machine: collection 82% of raw one-thread stepping against 67% for
-# ale_vector alone, Breakout training 1.12x the gymnasium backend's frames/s, and a 2M-frame
-# forward-KL run, seed 0, within the three gymnasium seeds' spread (docs/trpo.md, item 11).
+# The update (GAE, TRPO step, critic fit) runs on every core (update_threads=0), while
+# the emulators wait for the next batch. On the 2-core Intel machine: collection 82% of raw
+# one-thread stepping against 67% for ale_vector alone, and a 2M-frame forward-KL run,
+# seed 0, within the three gymnasium seeds' spread; on the 2-core AMD machine, Breakout
+# training 1.29x the gymnasium backend's frames/s (docs/trpo.md, item 11).
 # Not the default: ale-py cannot save its emulators, so a resume starts new episodes, and
 # sampling=vine needs the gymnasium backend.
 #   python recipes/trpo/train.py env=breakout_native
