@@ -13,7 +13,10 @@ Breakout), and compares the directions with statistics over the seeds:
 - between the directions, for each of those: the difference of the means, reverse −
   forward, with a bootstrap 95% interval (scipy.stats.bootstrap, percentile, seeds
   resampled within each direction) and a two-sided permutation-test p-value
-  (scipy.stats.permutation_test, direction labels permuted between seeds).
+  (scipy.stats.permutation_test, direction labels permuted between seeds); and, since the
+  two runs of a seed start from the same networks and env seeds, a paired permutation
+  test too (the two directions swapped within each seed's pair, exact over all 2ⁿ swaps
+  for n ≤ 13 pairs), over the seeds that have both runs.
 
 Writes kl_direction.png, kl_direction.json and kl_direction.md (the comparison table) to
 --out. ``--recipe mdpo`` runs recipes/mdpo/train.py instead (its ``loss.kl_direction``
@@ -45,6 +48,7 @@ import json
 import re
 import subprocess
 import sys
+from collections import Counter
 from pathlib import Path
 
 import matplotlib
@@ -171,23 +175,66 @@ def compare(forward: list[float], reverse: list[float], resamples: int = 10_000,
     return out
 
 
+def compare_paired(pairs: list[tuple[float, float]], resamples: int = 10_000,
+                   seed: int = 0) -> dict:
+    """A two-sided paired permutation test of reverse − forward over ``pairs`` of
+    (forward, reverse) values, one pair per seed: each pair's two values swapped or not,
+    exact over all 2ⁿ swaps when 2ⁿ ≤ ``resamples``. With n pairs the smallest p it can
+    give is 2 / 2ⁿ (0.125 for 4).
+
+    Example:
+        >>> c = compare_paired([(0.0, 1.0), (0.1, 1.2), (0.2, 1.1), (0.1, 0.9), (0.3, 1.3)])
+        >>> c["n_pairs"], c["paired_p_value"]
+        (5, 0.0625)
+    """
+    import numpy as np
+    from scipy import stats
+
+    out = {"n_pairs": len(pairs), "paired_p_value": float("nan")}
+    if len(pairs) < 2:
+        return out
+    f, r = (np.asarray(column, dtype=float) for column in zip(*pairs, strict=True))
+
+    def difference(r, f, axis=-1):
+        return np.mean(r - f, axis=axis)
+
+    perm = stats.permutation_test((r, f), difference, permutation_type="samples",
+                                  n_resamples=resamples, alternative="two-sided",
+                                  vectorized=True, random_state=seed)
+    out["paired_p_value"] = float(perm.pvalue)
+    return out
+
+
+def run_key(record: dict) -> tuple[str, str]:
+    """(direction, "seed S") from a run's folder name ``<direction>_seed<S>[_suffix]``
+    (the folder's name where it has no seed)."""
+    name = Path(record["dir"]).name
+    match = re.search(r"_seed(\d+)", name)
+    return record["direction"], (f"seed {match.group(1)}" if match else name)
+
+
 def comparison_table(per_run: list[dict], action_names: list[str] | None) -> dict:
-    """Every compared quantity: each direction's values and the reverse − forward test."""
-    quantities = {"final sampled return": "final_sampled_return",
-                  "final policy entropy (nats)": "final_policy_entropy"}
+    """Every compared quantity: each direction's values, the reverse − forward test, and
+    the paired test over the seeds that have both directions."""
+    quantities = {"final sampled return": lambda r: r["final_sampled_return"],
+                  "final policy entropy (nats)": lambda r: r["final_policy_entropy"]}
     shares = next((r["late_action_shares"] for r in per_run if r["late_action_shares"]), None)
-    table = {}
-    for label, key in quantities.items():
-        values = {d: [r[key] for r in per_run if r["direction"] == d and r[key] is not None]
-                  for d in DIRECTIONS}
-        table[label] = {**values, **compare(values["forward"], values["reverse"])}
     for i in range(len(shares or [])):
         name = (action_names or [])[i] if action_names and i < len(action_names) else (
             f"action {i}")
-        values = {d: [r["late_action_shares"][i] for r in per_run if r["direction"] == d]
+        quantities[f"share of {name}, last 10% of frames"] = (
+            lambda r, i=i: r["late_action_shares"][i] if r["late_action_shares"] else None)
+    table = {}
+    for label, value in quantities.items():
+        values = {d: [value(r) for r in per_run if r["direction"] == d and value(r) is not None]
                   for d in DIRECTIONS}
-        table[f"share of {name}, last 10% of frames"] = {
-            **values, **compare(values["forward"], values["reverse"])}
+        keyed = [(run_key(r), value(r)) for r in per_run if "dir" in r and value(r) is not None]
+        counts = Counter(k for k, _ in keyed)
+        by_run = {k: v for k, v in keyed if counts[k] == 1}  # a seed's run twice: unpaired
+        pairs = [(v, by_run[("reverse", seed)]) for (direction, seed), v in by_run.items()
+                 if direction == "forward" and ("reverse", seed) in by_run]
+        table[label] = {**values, **compare(values["forward"], values["reverse"]),
+                        **compare_paired(pairs)}
     return table
 
 
@@ -221,12 +268,7 @@ def pooled_runs(results: list[Path], current: list[dict], final_episodes: int) -
     envs = {r["env"] for r in current if r.get("env")}
     action_counts = {actions(r) for r in current if actions(r)}
 
-    def key(record: dict) -> tuple[str, str]:
-        name = Path(record["dir"]).name
-        match = re.search(r"_seed(\d+)", name)
-        return record["direction"], (f"seed {match.group(1)}" if match else name)
-
-    seen = {key(r): "the runs of this analysis" for r in current}
+    seen = {run_key(r): "the runs of this analysis" for r in current}
     pooled = []
     for path in results:
         result = json.loads(Path(path).read_text())
@@ -242,7 +284,7 @@ def pooled_runs(results: list[Path], current: list[dict], final_episodes: int) -
                 raise ValueError(f"--pool-with {path}: run {record['dir']} has "
                                  f"{actions(record)} actions, this analysis's runs "
                                  f"{', '.join(map(str, action_counts))}")
-            run = key(record)
+            run = run_key(record)
             if run in seen:
                 raise ValueError(f"--pool-with {path}: the {run[0]} run of {run[1]} is "
                                  f"also in {seen[run]}")
@@ -264,12 +306,15 @@ def to_markdown(table: dict) -> str:
         return f"{v.mean():.3g} ± {se:.2g} ({len(v)})"
 
     lines = ["| quantity | forward (mean ± s.e., n) | reverse | reverse − forward | "
-             "bootstrap 95% interval | permutation p |", "|---|---|---|---|---|---|"]
+             "bootstrap 95% interval | permutation p | paired p (pairs) |",
+             "|---|---|---|---|---|---|---|"]
     for label, row in table.items():
         low, high = row["ci95"]
+        paired = (f"{row['paired_p_value']:.3g} ({row['n_pairs']})" if "n_pairs" in row
+                  else "—")
         lines.append(f"| {label} | {summary(row['forward'])} | {summary(row['reverse'])} | "
                      f"{row['difference']:+.3g} | [{low:+.3g}, {high:+.3g}] | "
-                     f"{row['p_value']:.3g} |")
+                     f"{row['p_value']:.3g} | {paired} |")
     return "\n".join(lines) + "\n"
 
 

@@ -62,6 +62,38 @@ def test_the_table_compares_every_quantity_and_every_action():
     assert "| final sampled return | 1.5 ± 0.5 (2) | 3.5 ± 0.5 (2) | +2 |" in markdown
 
 
+def test_the_paired_p_value_is_the_exact_share_of_within_seed_swaps_as_extreme():
+    import itertools
+
+    forward, reverse = [1.0, 2.0, 0.5, 3.0, 2.5], [1.5, 2.1, 1.5, 2.9, 3.5]
+    runs = [{"dir": f"out/{d}_seed{s}", "direction": d, "final_sampled_return": v,
+             "final_policy_entropy": 0.5, "late_action_shares": None}
+            for d, values in (("forward", forward), ("reverse", reverse))
+            for s, v in enumerate(values)]
+    row = kl.comparison_table(runs, None)["final sampled return"]
+    gaps = np.subtract(reverse, forward)
+    observed = abs(gaps.mean())
+    flips = [abs(np.mean(gaps * signs)) for signs in itertools.product([1, -1], repeat=5)]
+    extreme = sum(f >= observed - 1e-12 for f in flips)
+    assert row["n_pairs"] == 5
+    assert row["paired_p_value"] == pytest.approx(extreme / 32, abs=1e-12)
+    # the independent test ignores the pairing, and here it is far from the paired one
+    assert row["p_value"] > 2 * row["paired_p_value"]
+
+
+def test_only_seeds_with_both_directions_once_are_paired():
+    runs = [{"dir": d, "direction": d.split("_")[0], "final_sampled_return": v,
+             "final_policy_entropy": 0.5, "late_action_shares": None}
+            for d, v in [("forward_seed0", 1.0), ("reverse_seed0", 2.0),
+                         ("forward_seed1", 1.0), ("reverse_seed1", 3.0),
+                         ("forward_seed2", 1.0),  # no reverse run: unpaired
+                         ("reverse_seed3", 4.0), ("reverse_seed3_resumed", 4.5)]]  # twice
+    row = kl.comparison_table(runs, None)["final sampled return"]
+    assert row["n_pairs"] == 2 and len(row["forward"]) == 3 and len(row["reverse"]) == 4
+    # gaps +1 and +2: of the 4 swaps, (+1, +2) and (−1, −2) are as far from 0 as observed
+    assert row["paired_p_value"] == 0.5 and "| 0.5 (2) |" in kl.to_markdown({"r": row})
+
+
 def _analysis(path, runs, final_episodes=32):
     import json
 
