@@ -396,6 +396,7 @@ def main() -> None:
     plot(runs, args.out / "kl_direction.png", args.action_names)
     per_run = [{"dir": r["dir"], "direction": r["direction"], "env": r.get("env"),
                 "frames": r["frames"],
+                "code_version": r.get("code_version"),  # the commit that trained it
                 "final_eval_return": r["final_eval_return"],
                 "final_sampled_return": (final_sampled_return(Path(r["dir"]),
                                                               args.final_episodes)

@@ -20,6 +20,8 @@ from recipe_cli import (
     run_in_process,
 )
 
+from torchrl_mirror.training import code_version
+
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "recipes" / "trpo" / "train.py"
 SMALL = ["preset=sample_efficient", "eval.episodes=5", "eval.interval_frames=4096",
@@ -39,7 +41,8 @@ def test_cartpole_return_rises_within_a_small_budget(tmp_path):
     assert code == 0, err[-2000:]
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert set(summary) >= {"algorithm", "env", "frames", "wall_s", "fps", "final_eval_return",
-                            "best_eval_return", "eval_curve"}
+                            "best_eval_return", "eval_curve", "code_version"}
+    assert summary["code_version"] == code_version()  # the commit the run trained on
     curve = summary["eval_curve"]
     assert curve[0][0] == 0 and summary["frames"] == 12288
     assert summary["best_eval_return"] > curve[0][1] + 100  # random play scores ~10-20

@@ -37,6 +37,7 @@ from torchrl_mirror.training.evaluation import (
     make_evaluator,
 )
 from torchrl_mirror.training.interleaved_collector import InterleavedCollector, make_env_groups
+from torchrl_mirror.training.provenance import code_version
 from torchrl_mirror.training.ray_collector import make_ray_collector
 from torchrl_mirror.training.resume import (
     collector_state,
@@ -103,6 +104,7 @@ __all__ = [
     "resolve_device",
     "configured_actor",
     "fit_critic",
+    "code_version",
     "available_cores",
     "torch_threads",
     "update_threads",

@@ -30,6 +30,7 @@ import tqdm
 from torchrl.record.loggers import get_logger
 
 from torchrl_mirror.training.checkpoint import flatten_config
+from torchrl_mirror.training.provenance import code_version
 from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve
 
@@ -121,6 +122,7 @@ class Tracker:
         self._clock: float | None = None
         self._next_eval = (frames // eval_interval + 1) * eval_interval
         self._last_eval_frames: int | None = None
+        self.code_version = code_version()  # the code this run started on
 
     def start(self) -> None:
         """Evaluate at the first frame (unless resumed with a curve) and start the clock."""
@@ -194,6 +196,7 @@ class Tracker:
             "final_eval_return": self.curve.final,
             "best_eval_return": self.curve.best,
             "eval_curve": self.curve.points,
+            "code_version": self.code_version,
             **extra,
         }
         self.run.write_json("summary.json", summary)
