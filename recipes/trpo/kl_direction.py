@@ -310,8 +310,8 @@ def to_markdown(table: dict) -> str:
              "|---|---|---|---|---|---|---|"]
     for label, row in table.items():
         low, high = row["ci95"]
-        paired = (f"{row['paired_p_value']:.3g} ({row['n_pairs']})" if "n_pairs" in row
-                  else "—")
+        paired = (f"{row['paired_p_value']:.3g} ({row['n_pairs']})"
+                  if row.get("n_pairs", 0) >= 2 else "—")
         lines.append(f"| {label} | {summary(row['forward'])} | {summary(row['reverse'])} | "
                      f"{row['difference']:+.3g} | [{low:+.3g}, {high:+.3g}] | "
                      f"{row['p_value']:.3g} | {paired} |")

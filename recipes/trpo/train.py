@@ -96,7 +96,7 @@ def check_config(cfg: DictConfig) -> None:
     threads = cfg.get("update_threads")
     check(threads is None or (isinstance(threads, int) and not isinstance(threads, bool)
                               and threads >= 0), "update_threads",
-          f"null (as threads), 0 (one per core) or an integer ≥ 1, got {threads!r}")
+          f"must be null (as threads), 0 (one per core) or an integer ≥ 1, got {threads!r}")
     check(cfg.model.activation in ACTIVATIONS, "model.activation",
           f"one of {sorted(ACTIVATIONS)}, got {cfg.model.activation!r}")
     check(0 < cfg.loss.gamma <= 1, "loss.gamma", f"must be in (0, 1], got {cfg.loss.gamma}")
@@ -168,7 +168,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
         behaviour = state.get("behaviour", [])
         resumed_from = {"frames": frames, "iteration": iteration,
-                        "actor_checksum": parameter_checksum(actor)}
+                        "actor_checksum": parameter_checksum(actor),
+                        "code_version": state.get("code_version")}  # the code before
         check(frames < cfg.collector.total_frames, "collector.total_frames",
               f"the checkpoint is already at {frames} frames")
 
@@ -181,6 +182,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             "mirror_descent": trpo.state_dict(),
             "runtime": runtime,  # envs, pending observations, RNG: an exact resume
             "config": OmegaConf.to_container(cfg),
+            "code_version": tracker.code_version,  # the commit this run started on
         })
 
     # 6. sampling (single path: TorchRL's collector; vine: rollout set + branches), and
@@ -292,6 +294,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     summary = tracker.finish(
         title=f"TRPO ({cfg.loss.kl_direction} KL) on {cfg.env.id}",
         resumed_from=resumed_from,
+        threads={"collection": cfg.threads, "update": update_pool},  # as resolved here
         behaviour=behaviour,  # per iteration: policy entropy, share of each action
     )
     final_runtime |= {"evaluator": evaluate.state_dict(), "rng": rng_state()}  # after it

@@ -117,9 +117,10 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
         ("env.emulator_threads=-1",
          "env.emulator_threads must be an integer ≥ 0 (0: one per core but one), got -1"),
         ("update_threads=-1",
-         "update_threads: null (as threads), 0 (one per core) or an integer ≥ 1, got -1"),
+         "update_threads: must be null (as threads), 0 (one per core) or an integer ≥ 1, got -1"),
         ("update_threads=two",
-         "update_threads: null (as threads), 0 (one per core) or an integer ≥ 1, got 'two'"),
+         "update_threads: must be null (as threads), 0 (one per core) or an integer ≥ 1, "
+         "got 'two'"),
         ("optim.max_kl_schedule=cosine",
          "optim.max_kl_schedule: one of ['constant', 'linear'], got 'cosine'"),
         ("optim.max_kl_schedule=linear",
@@ -204,7 +205,7 @@ def test_the_native_atari_backend_trains_and_resumes_with_new_episodes(tmp_path,
     resume from a checkpoint continues the networks and says that the emulators start new
     episodes."""
     tiny = ["env.backend=ale_vector", "env.emulator_threads=1", "env.num_envs=2",
-            f"collector.interleave={interleave}", f"update_threads={interleave - 1}",
+            f"collector.interleave={interleave}", f"update_threads={2 - interleave}",
             "collector.frames_per_batch=64", "eval.interval_frames=128", "eval.episodes=1",
             "eval.max_steps=20", "optim.critic_epochs=1", "logger.backend=none",
             "checkpoint.interval=1"]

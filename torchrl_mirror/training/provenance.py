@@ -15,6 +15,7 @@ Example:
 
 from __future__ import annotations
 
+import os
 import subprocess
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -25,14 +26,16 @@ PACKAGE_ROOT = Path(__file__).resolve().parents[1]  # the torchrl_mirror package
 
 
 def _git(*args: str, cwd: Path) -> str:
+    # GIT_OPTIONAL_LOCKS=0: `git status` of runs started side by side takes no index lock
     return subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True,
-                          check=True, timeout=30).stdout.strip()
+                          check=True, timeout=5,
+                          env={**os.environ, "GIT_OPTIONAL_LOCKS": "0"}).stdout.strip()
 
 
 def code_version(package_root: Path = PACKAGE_ROOT) -> str:
     """``<commit>`` or ``<commit>-dirty`` when ``package_root`` is in a git work tree
-    whose top holds it; otherwise ``torchrl_mirror==<version>`` (``unknown`` without
-    package metadata)."""
+    whose top holds it; otherwise ``torchrl_mirror==<version>``, the installed
+    distribution's version, or the package's ``__version__`` where it is not installed."""
     try:
         top = Path(_git("rev-parse", "--show-toplevel", cwd=package_root))
         if (top / package_root.name).resolve() == package_root.resolve():
@@ -44,4 +47,6 @@ def code_version(package_root: Path = PACKAGE_ROOT) -> str:
     try:
         return f"torchrl_mirror=={version('torchrl_mirror')}"
     except PackageNotFoundError:
-        return "unknown"
+        from torchrl_mirror import __version__
+
+        return f"torchrl_mirror=={__version__}"

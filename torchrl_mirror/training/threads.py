@@ -55,7 +55,8 @@ def update_threads(setting: int | None, *, threads: int) -> int:
 @contextlib.contextmanager
 def torch_threads(n: int) -> Iterator[None]:
     """Run the block with ``torch.set_num_threads(n)``; the count before it is restored on
-    exit, also when the block raises."""
+    exit, also when the block raises. The count is the process's (torch's intra-op pool),
+    not the calling Python thread's."""
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise ValueError(f"torch_threads: n must be an integer ≥ 1, got {n!r}")
     before = torch.get_num_threads()
