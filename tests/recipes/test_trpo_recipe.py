@@ -84,7 +84,9 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
     a = torch.load(ckpt, weights_only=False)
     expected = sum((i + 1) * v.double().sum().item() for i, v in enumerate(a["actor"].values()))
     assert summary["resumed_from"] == {"frames": 4096, "iteration": 4,
-                                       "actor_checksum": expected}
+                                       "actor_checksum": expected,
+                                       "code_version": a["code_version"]}
+    assert a["code_version"] == summary["code_version"] == code_version()  # same checkout
     b = torch.load(tmp_path / "b" / "checkpoints" / "iteration_000006.pt", weights_only=False)
     assert b["frames"] == 6144 and b["iteration"] == 6
     assert b["mirror_descent"]["iteration"] == 6
