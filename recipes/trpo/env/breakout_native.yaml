@@ -6,7 +6,7 @@
 # the emulators wait for the next batch. On the 2-core Intel machine: collection 82% of raw
 # one-thread stepping against 67% for ale_vector alone, and a 2M-frame forward-KL run,
 # seed 0, within the three gymnasium seeds' spread; on the 2-core AMD machine, Breakout
-# training 1.29x the gymnasium backend's frames/s (docs/trpo.md, item 11).
+# training 1.29x and 1.41x the gymnasium backend's frames/s in two runs (docs/trpo.md, item 11).
 # Not the default: ale-py cannot save its emulators, so a resume starts new episodes, and
 # sampling=vine needs the gymnasium backend.
 #   python recipes/trpo/train.py env=breakout_native
