@@ -107,17 +107,11 @@ def load(run_dir: Path) -> dict:
 
 
 def git_commit() -> str:
-    """HEAD's hash, with ``-dirty`` when tracked files differ from it ("unknown" outside a
-    git checkout)."""
-    root = TRAIN.parents[2]
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
-                              text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               cwd=root, capture_output=True, text=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return head + ("-dirty" if dirty else "")
+    """The commit the runs train on: ``torchrl_mirror.training.code_version`` (HEAD, with
+    ``-dirty`` when tracked files differ from it)."""
+    from torchrl_mirror.training import code_version
+
+    return code_version()
 
 
 def final_sampled_return(run_dir: Path, episodes: int) -> float | None:
