@@ -1,25 +1,27 @@
 """torchrl_mirror.training.provenance: which code a run ran on."""
 
 import subprocess
-from pathlib import Path
-
-import pytest
 
 import torchrl_mirror
 from torchrl_mirror.training import code_version
 
-ROOT = Path(__file__).resolve().parents[1]
+
+def _git(*args, cwd):
+    return subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True,
+                          check=True).stdout.strip()
 
 
-def test_in_this_checkout_it_is_head_with_dirty_when_tracked_files_differ():
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
-                              text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               cwd=ROOT, capture_output=True, text=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        pytest.skip("not a git checkout")
-    assert code_version() == head + ("-dirty" if dirty else "")
+def test_in_a_checkout_it_is_head_and_dirty_once_a_tracked_file_changes(tmp_path):
+    package = tmp_path / "torchrl_mirror"  # a checkout whose top holds the package
+    package.mkdir()
+    (package / "__init__.py").write_text("x = 1\n")
+    _git("init", "-q", cwd=tmp_path)
+    _git("add", "-A", cwd=tmp_path)
+    _git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "c", cwd=tmp_path)
+    head = _git("rev-parse", "HEAD", cwd=tmp_path)
+    assert code_version(package) == head
+    (package / "__init__.py").write_text("x = 2\n")
+    assert code_version(package) == head + "-dirty"
 
 
 def test_outside_a_git_checkout_it_is_the_package_version(tmp_path):
