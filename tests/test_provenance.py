@@ -35,3 +35,12 @@ def test_a_package_inside_another_repository_is_not_given_that_repository_commit
     package = tmp_path / "vendored" / "torchrl_mirror"  # not at the work tree's top
     package.mkdir(parents=True)
     assert code_version(package).startswith("torchrl_mirror==")
+
+
+def test_a_checkpoint_names_its_code_the_one_passed_or_the_current_one(tmp_path):
+    from torchrl_mirror.training import load_checkpoint, save_checkpoint
+
+    save_checkpoint(tmp_path / "now.pt", {"frames": 1})
+    assert load_checkpoint(tmp_path / "now.pt")["code_version"] == code_version()
+    save_checkpoint(tmp_path / "given.pt", {"frames": 1, "code_version": "abc123"})
+    assert load_checkpoint(tmp_path / "given.pt")["code_version"] == "abc123"  # kept as given

@@ -305,7 +305,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         total_updates = sum(state["iterations"])  # k goes on from the global count
         iterations = [total_updates] + [0] * (cfg.workers - 1)
         resumed_from = {"frames": start_frames, "updates": total_updates,
-                        "actor_checksum": parameter_checksum(actor)}
+                        "actor_checksum": parameter_checksum(actor),
+                        "code_version": state.get("code_version")}  # the code before
         check(start_frames < cfg.collector.total_frames, "collector.total_frames",
               f"the checkpoint is already at {start_frames} frames")
 

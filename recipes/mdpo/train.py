@@ -140,7 +140,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
         behaviour = state["behaviour"]
         resumed_from = {"frames": frames, "iteration": iteration,
-                        "actor_checksum": parameter_checksum(actor)}
+                        "actor_checksum": parameter_checksum(actor),
+                        "code_version": state.get("code_version")}  # the code before
         check(frames < cfg.collector.total_frames, "collector.total_frames",
               f"the checkpoint is already at {frames} frames")
 
@@ -153,6 +154,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             "mirror_descent": mdpo.state_dict(),
             "runtime": runtime,  # envs, pending observations, RNG: an exact resume
             "config": OmegaConf.to_container(cfg),
+            "code_version": tracker.code_version,  # the commit this run started on
         })
 
     # Adam's rates for the policy and the critic follow the run's frames

@@ -177,7 +177,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         curve = EvalCurve([tuple(point) for point in state["eval_curve"]])
         diagnostics = state["diagnostics"]
         resumed_from = {"frames": frames, "iteration": iteration,
-                        "actor_checksum": parameter_checksum(actor)}
+                        "actor_checksum": parameter_checksum(actor),
+                        "code_version": state.get("code_version")}  # the code before
         if advantage_form:
             resumed_from["critic_checksum"] = parameter_checksum(value)
         check(frames < cfg.collector.total_frames, "collector.total_frames",
@@ -190,6 +191,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             "dual": dual.state_dict(), "mirror_descent": reps.state_dict(),
             "runtime": runtime,  # envs, pending observations, RNG: an exact resume
             "config": OmegaConf.to_container(cfg),
+            "code_version": tracker.code_version,  # the commit this run started on
             **({"critic": value.state_dict(), "critic_optimizer": critic_optim.state_dict()}
                if advantage_form else {}),
         })

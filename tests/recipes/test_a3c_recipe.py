@@ -153,7 +153,9 @@ def test_ctrl_c_stops_every_worker_and_leaves_a_resumable_checkpoint(tmp_path):
     expected = sum((i + 1) * v.double().sum().item()
                    for i, v in enumerate(state["actor"].values()))
     assert summary["resumed_from"] == {"frames": saved, "updates": sum(state["iterations"]),
-                                       "actor_checksum": expected}
+                                       "actor_checksum": expected,
+                                       "code_version": summary["code_version"]}  # same code
+    assert state["code_version"] == summary["code_version"]
     assert summary["frames"] >= saved + 2000
     assert summary["updates"] > sum(state["iterations"])  # it trained on from there
 

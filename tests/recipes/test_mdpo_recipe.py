@@ -155,3 +155,6 @@ def test_minatar_breakout_runs_on_the_flat_grid_and_resumes_from_its_checkpoint(
     assert code == 0, err[-2000:]
     resumed = _summary(tmp_path / "resumed")
     assert resumed["resumed_from"]["frames"] == 4096 and resumed["frames"] == 8192
+    # the checkpoint names the commit its run started on, and the resume reports it
+    assert torch.load(first, weights_only=True)["code_version"] == summary["code_version"]
+    assert resumed["resumed_from"]["code_version"] == summary["code_version"]

@@ -112,7 +112,9 @@ def test_resume_continues_from_the_checkpoint(tmp_path):
     expected = sum((i + 1) * v.double().sum().item()
                    for i, v in enumerate(start["actor"].values()))
     # right after loading, the actor had exactly the checkpoint's parameters
-    assert b["resumed_from"] == {"frames": 8192, "iteration": 2, "actor_checksum": expected}
+    assert b["resumed_from"] == {"frames": 8192, "iteration": 2, "actor_checksum": expected,
+                                 "code_version": a["code_version"]}  # the code before
+    assert start["code_version"] == a["code_version"] == b["code_version"]
     assert b["frames"] == 16384
     assert b["eval_curve"][: len(a["eval_curve"])] == a["eval_curve"]
     assert b["diagnostics"][:2] == a["diagnostics"]

@@ -17,9 +17,18 @@ _FORMAT = "torchrl_mirror.checkpoint/1"
 
 
 def save_checkpoint(path: str | Path, state: dict) -> Path:
-    """``torch.save`` ``state`` to ``path`` atomically (temporary file, then rename)."""
+    """``torch.save`` ``state`` to ``path`` atomically (temporary file, then rename).
+
+    The file carries ``"code_version"``, the code that wrote it: ``state``'s own (a
+    recipe passes the commit its run started on, as its summary.json records it), else
+    :func:`~torchrl_mirror.training.code_version` now. A resume's ``resumed_from`` can so
+    name the code the checkpoint came from.
+    """
+    from torchrl_mirror.training.provenance import code_version
+
     buffer = io.BytesIO()
-    torch.save({"format": _FORMAT, **state}, buffer)
+    stamp = state["code_version"] if "code_version" in state else code_version()
+    torch.save({"format": _FORMAT, **state, "code_version": stamp}, buffer)
     atomic_write_bytes(Path(path), buffer.getvalue())
     return Path(path)
 
