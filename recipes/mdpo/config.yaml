@@ -9,7 +9,10 @@ defaults:
 
 seed: 0
 device: auto                 # auto (CUDA when present, else CPU) | cpu | cuda
-threads: 1                   # torch CPU threads
+threads: 1                   # torch CPU threads (while collecting)
+update_threads: null         # torch threads of the update (GAE, proximal epochs, critic fit):
+                             # null (as threads) | 0 (one per core) | n. Jobs run side by side
+                             # (--multirun, kl_direction.py) share the cores: keep null
 
 env:
   id: CartPole-v1            # any gymnasium id

@@ -64,7 +64,9 @@ from torchrl_mirror.training import (
     runtime_state,
     save_checkpoint,
     saved_runtime,
+    torch_threads,
     training_env_options,
+    update_threads,
 )
 
 
@@ -97,7 +99,8 @@ def check_config(cfg: DictConfig) -> None:
 
 def train(cfg: DictConfig, run: RunFolder) -> dict:
     torch.manual_seed(cfg.seed)
-    torch.set_num_threads(cfg.threads)
+    torch.set_num_threads(cfg.threads)  # the collection's; the update's is update_pool
+    update_pool = update_threads(cfg.get("update_threads"), threads=cfg.threads)
     device = resolve_device(cfg.device)
 
     # 1. environments: training copies, and separate evaluation copies (evaluation_seed)
@@ -192,13 +195,14 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     for batch in collector:
         new_frames = batch.numel()
         iteration += 1
-        with torch.no_grad():
-            gae(batch)  # writes "advantage" and "value_target"
-        flat = batch.reshape(-1)
-        penalty = step_size.apply(divergence, iteration)
-        info = mdpo.step(batch)
-        fit_critic(critic_loss, critic_optim, flat, cfg.optim.critic_epochs,
-                   cfg.optim.critic_minibatch)
+        with torch_threads(update_pool):  # the envs wait: every core can serve it
+            with torch.no_grad():
+                gae(batch)  # writes "advantage" and "value_target"
+            flat = batch.reshape(-1)
+            penalty = step_size.apply(divergence, iteration)
+            info = mdpo.step(batch)
+            fit_critic(critic_loss, critic_optim, flat, cfg.optim.critic_epochs,
+                       cfg.optim.critic_minibatch)
         # what the policy does: its mean entropy and the share of each action in the batch
         with torch.no_grad():
             entropy = surrogate.current_dist(flat).entropy().mean().item()
@@ -228,6 +232,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     summary = tracker.finish(
         title=f"MDPO ({cfg.loss.kl_direction} KL) on {cfg.env.id}",
         resumed_from=resumed_from,
+        threads={"collection": cfg.threads, "update": update_pool},  # as resolved here
         behaviour=behaviour,  # per iteration: policy entropy, KL to π_k, penalty 1/t_k
     )
     final_runtime |= {"evaluator": evaluate.state_dict(), "rng": rng_state()}  # after it

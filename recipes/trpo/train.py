@@ -32,7 +32,6 @@ from torchrl_mirror.models import ACTIVATIONS, make_critic
 from torchrl_mirror.objectives import ConditionalDivergenceLoss, CriticLoss, SurrogateLoss
 from torchrl_mirror.optim import KL_SCHEDULES, MaxKLSchedule, MirrorDescent, load_optimizer_state
 from torchrl_mirror.training import (
-    ConfigError,
     EvalCurve,
     InterleavedCollector,
     RunFolder,
@@ -94,10 +93,6 @@ def check_config(cfg: DictConfig) -> None:
               "collector.interleave", "needs collector.backend=local and sampling=single_path")
         check(cfg.env.num_envs % interleave == 0, "collector.interleave",
               f"must divide env.num_envs={cfg.env.num_envs}, got {interleave}")
-    try:
-        update_threads(cfg.get("update_threads"), threads=cfg.threads)
-    except ValueError as err:
-        raise ConfigError(str(err)) from None
     check(cfg.model.activation in ACTIVATIONS, "model.activation",
           f"one of {sorted(ACTIVATIONS)}, got {cfg.model.activation!r}")
     check(0 < cfg.loss.gamma <= 1, "loss.gamma", f"must be in (0, 1], got {cfg.loss.gamma}")

@@ -85,6 +85,8 @@ def test_the_defaults_are_mdpos_schedule_with_the_forward_penalty():
      "optim.lr_schedule: one of ['constant', 'linear'], got 'cosine'"),
     ("collector.frames_per_batch=1001",
      "collector.frames_per_batch: must be a positive multiple of env.num_envs=32, got 1001"),
+    ("update_threads=-1",
+     "update_threads must be null (as threads), 0 (one per core) or an integer ≥ 1, got -1"),
 ])
 def test_check_config_names_the_bad_setting(override, message):
     assert check_config_error("mdpo", override) == message
@@ -141,10 +143,12 @@ def test_minatar_breakout_runs_on_the_flat_grid_and_resumes_from_its_checkpoint(
     import torch
 
     small = ["collector.total_frames=8192", "eval.interval_frames=8192", "eval.episodes=2",
-             "eval.max_steps=500", "logger.backend=none", "checkpoint.interval=1"]
+             "eval.max_steps=500", "logger.backend=none", "checkpoint.interval=1",
+             "update_threads=2"]
     code, err = run_in_process("mdpo", tmp_path / "run", "env=minatar_breakout", *small)
     assert code == 0, err[-2000:]
     summary = _summary(tmp_path / "run")
+    assert summary["threads"] == {"collection": 1, "update": 2}  # the update on its own pool
     assert summary["env"] == "MinAtar/Breakout-v1" and summary["frames"] == 8192
     assert all(0 < row["kl"] < float("inf") for row in summary["behaviour"])
     first = sorted((tmp_path / "run" / "checkpoints").glob("*.pt"))[0]

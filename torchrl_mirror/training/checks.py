@@ -13,6 +13,7 @@ from torchrl_mirror.envs import check_env_id
 from torchrl_mirror.envs.atari import check_grayscale
 from torchrl_mirror.training.cli import ConfigError, check
 from torchrl_mirror.training.evaluation import EVAL_POLICIES
+from torchrl_mirror.training.threads import update_threads
 from torchrl_mirror.training.tracker import LOGGER_BACKENDS, LOGGER_PACKAGES
 
 __all__ = ["check_common", "env_options", "resolve_device", "configured_actor",
@@ -27,14 +28,20 @@ def resolve_device(name: str) -> torch.device:
 
 
 def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batch") -> None:
-    """Check ``device``, ``seed``, ``threads``, ``env``, the frame budget, ``eval``, ``logger`` and
-    ``checkpoint``; ``batch_key`` names the per-iteration frame count (or ``None``)."""
+    """Check ``device``, ``seed``, ``threads`` (and ``update_threads``), ``env``, the frame
+    budget, ``eval``, ``logger`` and ``checkpoint``; ``batch_key`` names the per-iteration
+    frame count (or ``None``)."""
     check(cfg.device in ("auto", "cpu", "cuda"), "device",
           f"auto, cpu or cuda, got {cfg.device!r}")
     check(cfg.device != "cuda" or torch.cuda.is_available(), "device", "cuda is not available")
     check(isinstance(cfg.seed, int) and not isinstance(cfg.seed, bool), "seed",
           f"must be an integer, got {cfg.seed!r}")
     check(isinstance(cfg.threads, int) and cfg.threads >= 1, "threads", "must be an integer ≥ 1")
+    if "update_threads" in cfg:  # the recipes whose update runs on its own thread count
+        try:
+            update_threads(cfg.update_threads, threads=cfg.threads)
+        except ValueError as err:
+            raise ConfigError(str(err)) from None
     try:
         check_env_id(cfg.env.id)
     except ValueError as err:
