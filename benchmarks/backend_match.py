@@ -10,13 +10,20 @@ compared run for run on what the report's experiment measures.
 
 For each quantity of ``recipes/trpo/kl_direction.py``'s per-run records (the final
 policy's mean sampled return, its final mean entropy, the share of each action over the
-last 10% of frames): each set's mean ± standard error, the difference candidate −
-reference with a bootstrap 95% interval and a two-sided permutation-test p-value (runs
-are independent across the sets: ``kl_direction.compare``), each set's range, and whether
-every candidate run lies within the reference runs' range. "Within noise" is the reading
-where the interval holds 0, and the candidate runs lie within the reference runs' range;
-with a handful of seeds a set, that is a statement about differences larger than the
-seed-to-seed spread, not a proof of equality.
+last 10% of frames): each set's mean ± standard error and range, the difference candidate
+− reference with a bootstrap 95% interval and a two-sided permutation-test p-value
+(``kl_direction.compare``, the runs of the two sets taken as independent), and, over the
+seeds both sets ran, a paired permutation test (``kl_direction.compare_paired``: a seed's
+two runs start from the same networks and env seeds). "Within noise" reads as an
+interval that holds 0; with a handful of seeds a set, that rules out differences larger
+than the seed-to-seed spread, and proves no equality. The ranges are shown, not tested:
+runs drawn from one distribution often fall outside another set's range (for n reference
+and m candidate runs, all m lie inside with chance n(n − 1) / ((n + m)(n + m − 1)): 0.36
+for 5 and 3). The action shares sum to 1, so their rows are not independent.
+
+The files must agree on what they measured: the same number of final-policy episodes,
+the same late fraction, the same frames per run, env and number of actions; a run may
+appear once. Anything else is refused with one line, before anything is written.
 
 Writes backend_match.json (with the commit and command) and backend_match.md into --out.
 Reported, never asserted.
@@ -27,7 +34,11 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import math
+import os
+import re
 import sys
+from collections import Counter
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,13 +56,23 @@ def _kl_direction():
 
 def runs_of(path: Path, direction: str) -> tuple[list[dict], dict]:
     """The per-run records of ``direction`` in a ``kl_direction.json`` (its own runs and
-    the ones it pooled), and the file's settings."""
-    result = json.loads(Path(path).read_text())
-    records = [r for r in result["per_run"] if r["direction"] == direction]
-    if not records:
+    the ones it pooled), and the file's settings; ``ValueError`` naming the file and run
+    for a file that is not such an analysis."""
+    try:
+        result = json.loads(Path(path).read_text())
+        records = result["per_run"]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"{path}: not a kl_direction.json analysis ({error})") from None
+    for i, record in enumerate(records):
+        missing = [key for key in ("dir", "direction") if key not in record]
+        if missing:
+            raise ValueError(f"{path}: run #{i} has no {missing[0]!r}")
+    chosen = [{**r, "dir": os.path.normpath(r["dir"]), "source": str(path)}
+              for r in records if r["direction"] == direction]
+    if not chosen:
         raise ValueError(f"{path}: no {direction} runs")
-    return records, {"final_episodes": result.get("final_episodes"),
-                     "late_fraction": result.get("late_fraction")}
+    return chosen, {"final_episodes": result.get("final_episodes"),
+                    "late_fraction": result.get("late_fraction")}
 
 
 def quantities(action_names: list[str] | None, n_actions: int) -> dict:
@@ -65,19 +86,48 @@ def quantities(action_names: list[str] | None, n_actions: int) -> dict:
     return table
 
 
+def check_comparable(records: list[dict]) -> None:
+    """``ValueError`` (one line) unless the records can be compared: each run once, one
+    env, one number of actions, one run length, and finite values."""
+    counts = Counter(r["dir"] for r in records)
+    twice = sorted(d for d, n in counts.items() if n > 1)
+    if twice:
+        raise ValueError(f"a run is counted twice: {', '.join(twice)}")
+    for key, what in (("env", "envs"), ("frames", "run lengths")):
+        seen = {r[key] for r in records if r.get(key) is not None}
+        if len(seen) > 1:
+            raise ValueError(f"the runs have different {what}: {sorted(map(str, seen))}")
+    actions = {len(r["late_action_shares"]) for r in records if r.get("late_action_shares")}
+    if len(actions) > 1:
+        raise ValueError(f"the runs have different numbers of actions: {sorted(actions)}")
+    for label, value in quantities(None, max(actions, default=0)).items():
+        for r in records:
+            v = value(r)
+            if v is not None and not math.isfinite(v):
+                raise ValueError(f"{r['source']}: run {r['dir']} has {label} = {v}")
+
+
+def _seed(record: dict) -> str | None:
+    match = re.search(r"_seed(\d+)", Path(record["dir"]).name)
+    return match.group(1) if match else None
+
+
 def match(reference: list[dict], candidate: list[dict],
           action_names: list[str] | None = None) -> dict:
-    """Per quantity: both sets' values, candidate − reference (``difference``, ``ci95``,
-    ``p_value``), both ranges and ``within_reference_range``.
+    """Per quantity: both sets' values and ranges, candidate − reference (``difference``,
+    ``ci95``, ``p_value``) and the paired test over shared seeds (``n_pairs``,
+    ``paired_p_value``).
 
     Example:
-        >>> ref = [{"final_sampled_return": v, "final_policy_entropy": 1.0} for v in (1, 2, 3)]
-        >>> new = [{"final_sampled_return": v, "final_policy_entropy": 1.0} for v in (2, 3)]
+        >>> ref = [{"dir": f"g/forward_seed{i}", "final_sampled_return": v}
+        ...        for i, v in enumerate((1.0, 2.0, 3.0))]
+        >>> new = [{"dir": f"n/forward_seed{i}", "final_sampled_return": v}
+        ...        for i, v in enumerate((2.0, 3.0))]
         >>> row = match(ref, new)["final sampled return"]
-        >>> row["difference"], row["within_reference_range"]
-        (0.5, True)
+        >>> row["difference"], row["candidate_range"], row["n_pairs"]
+        (0.5, [2.0, 3.0], 2)
     """
-    compare = _kl_direction().compare
+    kl = _kl_direction()
     shares = next((r["late_action_shares"] for r in reference + candidate
                    if r.get("late_action_shares")), None)
     table = {}
@@ -86,14 +136,20 @@ def match(reference: list[dict], candidate: list[dict],
         new = [value(r) for r in candidate if value(r) is not None]
         if not ref or not new:
             continue
-        tested = compare(ref, new)  # its "reverse" is the candidate: candidate − reference
+        tested = kl.compare(ref, new)  # its "reverse" is the candidate: candidate − reference
+        by_seed = {}  # seed → value, for the seeds a set ran once (twice: unpaired)
+        for side, records in (("reference", reference), ("candidate", candidate)):
+            seeds = [(_seed(r), value(r)) for r in records
+                     if _seed(r) is not None and value(r) is not None]
+            once = Counter(seed for seed, _ in seeds)
+            by_seed[side] = {seed: v for seed, v in seeds if once[seed] == 1}
+        pairs = [(v, by_seed["candidate"][seed]) for seed, v in by_seed["reference"].items()
+                 if seed in by_seed["candidate"]]
         table[label] = {"reference": ref, "candidate": new,
                         "difference": tested["difference"], "ci95": tested["ci95"],
-                        "p_value": tested["p_value"],
+                        "p_value": tested["p_value"], **kl.compare_paired(pairs),
                         "reference_range": [min(ref), max(ref)],
-                        "candidate_range": [min(new), max(new)],
-                        "within_reference_range": min(ref) <= min(new)
-                        and max(new) <= max(ref)}
+                        "candidate_range": [min(new), max(new)]}
     return table
 
 
@@ -102,32 +158,37 @@ def to_markdown(table: dict, names: tuple[str, str]) -> str:
 
     def summary(values: list[float]) -> str:
         v = np.asarray(values, dtype=float)
-        se = v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else float("nan")
-        return f"{v.mean():.3g} ± {se:.2g} ({len(v)})"
+        se = f"{v.std(ddof=1) / np.sqrt(len(v)):.2g}" if len(v) > 1 else "—"
+        return f"{v.mean():.3g} ± {se} ({len(v)})"
 
     reference, candidate = names
     lines = [f"| quantity | {reference} (mean ± s.e., n) | {candidate} | {candidate} − "
-             f"{reference} | bootstrap 95% interval | permutation p | {reference} range | "
-             f"{candidate} range |", "|---|---|---|---|---|---|---|---|"]
+             f"{reference} | bootstrap 95% interval | permutation p | paired p (pairs) | "
+             f"{reference} range | {candidate} range |", "|---|---|---|---|---|---|---|---|---|"]
     for label, row in table.items():
+        tested = len(row["reference"]) > 1 and len(row["candidate"]) > 1
         low, high = row["ci95"]
+        interval, p = (f"[{low:+.3g}, {high:+.3g}]", f"{row['p_value']:.3g}") if tested else (
+            "—", "—")
+        paired = (f"{row['paired_p_value']:.3g} ({row['n_pairs']})"
+                  if row["n_pairs"] >= 2 else "—")
         (r0, r1), (c0, c1) = row["reference_range"], row["candidate_range"]
-        inside = "" if row["within_reference_range"] else " (outside)"
         lines.append(f"| {label} | {summary(row['reference'])} | {summary(row['candidate'])} "
-                     f"| {row['difference']:+.3g} | [{low:+.3g}, {high:+.3g}] | "
-                     f"{row['p_value']:.3g} | {r0:.3g}–{r1:.3g} | {c0:.3g}–{c1:.3g}{inside} |")
+                     f"| {row['difference']:+.3g} | {interval} | {p} | {paired} | "
+                     f"{r0:.3g}–{r1:.3g} | {c0:.3g}–{c1:.3g} |")
     return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="backend_match.py",
+                                     description=__doc__.splitlines()[0])
     parser.add_argument("--reference", type=Path, nargs="+", required=True,
                         help="kl_direction.json files of the reference runs")
     parser.add_argument("--candidate", type=Path, nargs="+", required=True,
                         help="kl_direction.json files of the runs to compare with them")
     parser.add_argument("--direction", choices=("forward", "reverse"), default="forward")
-    parser.add_argument("--names", nargs=2, default=("gymnasium", "native"),
-                        metavar=("REFERENCE", "CANDIDATE"), help="the two sets' labels")
+    parser.add_argument("--names", nargs=2, default=None, metavar=("REFERENCE", "CANDIDATE"),
+                        help="the two sets' labels (default: the first files' folder names)")
     parser.add_argument("--action-names", nargs="+", default=None)
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
@@ -142,26 +203,30 @@ def main(argv: list[str] | None = None) -> dict:
             except ValueError as error:
                 parser.error(f"--{side} {error}")
             sets[side] += records
-    if len({s["final_episodes"] for s in settings.values()}) > 1:
-        parser.error("the files scored their final policies on different numbers of "
-                     f"episodes: { {str(p): s['final_episodes'] for p, s in settings.items()} }")
-    envs = {r.get("env") for r in sets["reference"] + sets["candidate"] if r.get("env")}
-    if len(envs) > 1:
-        parser.error(f"the runs are on different envs: {sorted(envs)}")
-    dirs = [r["dir"] for r in sets["reference"]]
-    shared = sorted({r["dir"] for r in sets["candidate"]} & set(dirs))
-    if shared or len(set(dirs)) < len(dirs):
-        parser.error(f"a run is counted twice: {shared or dirs}")
+    for key, what in (("final_episodes", "numbers of final-policy episodes"),
+                      ("late_fraction", "late fractions")):
+        if len({s[key] for s in settings.values()}) > 1:
+            parser.error(f"the files have different {what}: "
+                         + ", ".join(f"{p} {s[key]}" for p, s in settings.items()))
+    try:
+        check_comparable(sets["reference"] + sets["candidate"])
+    except ValueError as error:
+        parser.error(str(error))
+    names = tuple(args.names or (args.reference[0].parent.name, args.candidate[0].parent.name))
     table = match(sets["reference"], sets["candidate"], args.action_names)
     args.out.mkdir(parents=True, exist_ok=True)
-    result = {"command": " ".join(["python benchmarks/backend_match.py", *(argv or sys.argv[1:])]),
+    result = {"command": " ".join(["python benchmarks/backend_match.py",
+                                   *(sys.argv[1:] if argv is None else argv)]),
               "analysed_at_commit": git_commit(args.out), "direction": args.direction,
-              "names": list(args.names),
-              "reference_runs": dirs, "candidate_runs": [r["dir"] for r in sets["candidate"]],
+              "names": list(names),
+              "runs": {side: [{key: r.get(key) for key in
+                               ("dir", "source", "pooled_from", "code_version")}
+                              for r in records] for side, records in sets.items()},
+              "final_episodes": next(iter(settings.values()))["final_episodes"],
               "comparison": table}
     (args.out / "backend_match.json").write_text(json.dumps(result, indent=1))
-    (args.out / "backend_match.md").write_text(to_markdown(table, tuple(args.names)))
-    print(to_markdown(table, tuple(args.names)))
+    (args.out / "backend_match.md").write_text(to_markdown(table, names))
+    print(to_markdown(table, names))
     return result
 
 

@@ -43,5 +43,5 @@ def test_update_threads_resolves_null_zero_and_a_count():
 
 @pytest.mark.parametrize("bad", [-1, "2", 2.0, False])
 def test_update_threads_refuses_anything_else_with_its_name(bad):
-    with pytest.raises(ValueError, match=r"^update_threads must be null \(as threads\), 0 "):
+    with pytest.raises(ValueError, match=r"^update_threads: must be null \(as threads\), 0 "):
         update_threads(bad, threads=1)

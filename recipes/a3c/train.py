@@ -247,13 +247,15 @@ def worker(rank, control, cfg_dict, actor, critic, actor_optim, critic_optim,
 
 
 def save_state(run, cfg, frames, curve, iterations, actor, critic, actor_optim,
-               critic_optim) -> Path:
-    """The run's checkpoint at ``frames``: models, optimizer statistics, DA step counts."""
+               critic_optim, code_version: str) -> Path:
+    """The run's checkpoint at ``frames``: models, optimizer statistics, DA step counts,
+    and ``code_version``, the commit the run started on (its summary.json's)."""
     return save_checkpoint(run.checkpoints / f"frames_{frames:010d}.pt", {
         "frames": frames, "eval_curve": curve.points, "iterations": iterations,
         "actor": actor.state_dict(), "critic": critic.state_dict(),
         "actor_optimizer": actor_optim.state_dict(),
         "critic_optimizer": critic_optim.state_dict(), "config": OmegaConf.to_container(cfg),
+        "code_version": code_version,
     })
 
 
@@ -314,7 +316,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
 
     def checkpoint() -> Path:
         return save_state(run, cfg, counters.total_frames(), curve, list(counters.updates),
-                          actor, critic, actor_optim, critic_optim)
+                          actor, critic, actor_optim, critic_optim,
+                          tracker.code_version)  # called once the tracker below exists
 
     if cfg.backend == "ray":
         return train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate,
@@ -399,7 +402,7 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
     def checkpoint() -> Path:
         return save_state(run, cfg, tracker.frames, tracker.curve,
                           [updates], actor, critic, actor_optim,
-                          critic_optim)
+                          critic_optim, tracker.code_version)
 
     tracker.start()
     last_checkpoint = start_frames

@@ -94,6 +94,7 @@ def load(run_dir: Path) -> dict:
             "env": state["config"]["env"]["id"], "frames": state["frames"],
             "eval_curve": state["eval_curve"], "behaviour": state["behaviour"],
             "final_eval_return": returns[-1], "best_eval_return": max(returns),
+            "code_version": state.get("code_version"),  # the commit that wrote it
             "unfinished": f"from {latest.name}",
         }
     direction = "reverse" if "reverse" in summary["algorithm"] else "forward"

@@ -47,7 +47,7 @@ def update_threads(setting: int | None, *, threads: int) -> int:
     if setting is None:
         return threads
     if not isinstance(setting, int) or isinstance(setting, bool) or setting < 0:
-        raise ValueError(f"update_threads must be null (as threads), 0 (one per core) or an "
+        raise ValueError(f"update_threads: must be null (as threads), 0 (one per core) or an "
                          f"integer ≥ 1, got {setting!r}")
     return setting or available_cores()
 
