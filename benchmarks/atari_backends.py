@@ -4,10 +4,12 @@
     bash .ci/venv python benchmarks/atari_backends.py --rounds 1 --batches 2   # a smoke run
 
 Runs ``recipes/trpo/train.py --config-name config_atari`` (the report's setup: 8 copies,
-4,096-frame batches, the 64-unit policy) with ``env.backend=gymnasium``, with
-``env.backend=ale_vector`` and with ``env.backend=ale_vector collector.interleave=2`` (two
-groups of copies stepped in turn, ``torchrl_mirror.training.InterleavedCollector``),
-alternating, ``--rounds`` times each, every run
+4,096-frame batches, the 64-unit policy) on ``env=breakout`` with ``env.backend=gymnasium``
+(the baseline), with ``env.backend=ale_vector`` and with ``env.backend=ale_vector
+collector.interleave=2`` (two groups of copies stepped in turn,
+``torchrl_mirror.training.InterleavedCollector``), the gymnasium backend with
+``update_threads=0``, and ``env=breakout_native`` (config_atari's default: interleaved, the
+update on every core), alternating, ``--rounds`` times each, every run
 ``--batches`` TRPO iterations long, one torch thread (``threads=1``; ``ale_vector``'s
 emulator threads follow ``env.emulator_threads``, default 0: one per core but one, per
 group). The runs of a round are seconds apart, so a ratio ÷ gymnasium within one round
@@ -36,14 +38,16 @@ sys.path.insert(0, str(Path(__file__).parent))
 from protocol import recipe_summary, recorded_command  # noqa: E402
 from run import git_commit  # noqa: E402
 
-BACKENDS = {  # name → the recipe overrides that select it
-    "gymnasium": ["env.backend=gymnasium"],
-    "ale_vector": ["env.backend=ale_vector"],
-    "ale_vector_interleave2": ["env.backend=ale_vector", "collector.interleave=2"],
+BACKENDS = {  # name → the recipe overrides that select it (env=breakout: the gymnasium
+    # backend's group, pinned, since config_atari is env=breakout_native)
+    "gymnasium": ["env=breakout", "env.backend=gymnasium"],
+    "ale_vector": ["env=breakout", "env.backend=ale_vector"],
+    "ale_vector_interleave2": ["env=breakout", "env.backend=ale_vector",
+                               "collector.interleave=2"],
     # the update (GAE, TRPO step, critic fit) on every core, the collection on one thread
-    "gymnasium_update_all_cores": ["env.backend=gymnasium", "update_threads=0"],
-    "ale_vector_interleave2_update_all_cores": ["env.backend=ale_vector",
-                                                "collector.interleave=2", "update_threads=0"],
+    "gymnasium_update_all_cores": ["env=breakout", "env.backend=gymnasium",
+                                   "update_threads=0"],
+    "ale_vector_interleave2_update_all_cores": ["env=breakout_native"],  # config_atari's
 }
 
 

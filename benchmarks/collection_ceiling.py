@@ -73,11 +73,13 @@ ROOT = Path(__file__).resolve().parents[1]
 CASES = [  # (env id, recipe config, overrides, target ratio)
     ("CartPole-v1", "config_sample_efficient", (), 0.30),  # 8 envs (the default until 12-17)
     ("CartPole-v1", "config_fast", (), 0.30),  # 128 envs: the default CartPole settings
-    ("ALE/Breakout-v5", "config_atari", ("env.grayscale=transform",), 0.70),
-    ("ALE/Breakout-v5", "config_atari", (), 0.70),
-    ("ALE/Breakout-v5", "config_atari", ("env.backend=ale_vector",), 0.70),
-    ("ALE/Breakout-v5", "config_atari", ("env.backend=ale_vector", "collector.interleave=2"),
-     0.70),
+    # Breakout: env=breakout (the gymnasium backend) pinned, so each case names its backend
+    # (config_atari itself has been env=breakout_native since 2026-12-22)
+    ("ALE/Breakout-v5", "config_atari", ("env=breakout", "env.grayscale=transform"), 0.70),
+    ("ALE/Breakout-v5", "config_atari", ("env=breakout",), 0.70),
+    ("ALE/Breakout-v5", "config_atari", ("env=breakout", "env.backend=ale_vector"), 0.70),
+    ("ALE/Breakout-v5", "config_atari",
+     ("env=breakout", "env.backend=ale_vector", "collector.interleave=2"), 0.70),
 ]
 ENV_IDS = sorted({case[0] for case in CASES})
 

@@ -68,11 +68,14 @@ def run_all(config: str, seeds: list[int], out: Path, overrides: list[str],
             train: Path = TRAIN) -> list[Path]:
     """One Hydra multirun of train.py over directions × seeds, on the recipe's launcher
     (joblib: one job per core; pass ``hydra/launcher=ray`` after ``--`` for a Ray
-    cluster). Job folders are ``out/<direction>_seed<seed>``."""
+    cluster). Job folders are ``out/<direction>_seed<seed>``. The jobs run side by side,
+    so each one's update keeps the collection's thread count (``update_threads=null``,
+    before ``overrides``, which can set it: config_atari's own is 0, every core)."""
     cmd = [sys.executable, str(train), "--config-name", config, "--multirun",
            f"hydra.sweep.dir={out}", "hydra.sweep.subdir=${loss.kl_direction}_seed${seed}",
            f"loss.kl_direction={','.join(DIRECTIONS)}",
-           f"seed={','.join(str(seed) for seed in seeds)}", *overrides]
+           f"seed={','.join(str(seed) for seed in seeds)}", "update_threads=null",
+           *overrides]
     print("running", " ".join(cmd[1:]), flush=True)
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     return [out / f"{direction}_seed{seed}" for direction in DIRECTIONS for seed in seeds]
@@ -100,11 +103,15 @@ def load(run_dir: Path) -> dict:
     direction = "reverse" if "reverse" in summary["algorithm"] else "forward"
     config = run_dir / "config.yaml"
     policy = "mode"  # the recipes' default evaluation: the deterministic policy
+    backend = None  # env.backend, where the recipe has one (Atari: gymnasium, ale_vector)
     if config.exists():
         from omegaconf import OmegaConf
 
-        policy = OmegaConf.load(config).get("eval", {}).get("policy", "mode")
-    return {"dir": str(run_dir), "direction": direction, "eval_policy": policy, **summary}
+        settings = OmegaConf.load(config)
+        policy = settings.get("eval", {}).get("policy", "mode")
+        backend = settings.get("env", {}).get("backend")
+    return {"dir": str(run_dir), "direction": direction, "eval_policy": policy,
+            "backend": backend, **summary}
 
 
 def git_commit() -> str:
@@ -233,17 +240,23 @@ def comparison_table(per_run: list[dict], action_names: list[str] | None) -> dic
     return table
 
 
-def planned_env(train: Path, config: str, overrides: list[str]) -> str | None:
-    """The env id the training runs will use: the recipe's config composed by Hydra with
-    the overrides, as train.py composes it (``None`` if it does not compose here; the
-    training then reports why)."""
+def planned_settings(train: Path, config: str, overrides: list[str]) -> dict:
+    """``{"env": <id>, "backend": <env.backend or None>}`` of the training runs: the
+    recipe's config composed by Hydra with the overrides, as train.py composes it (both
+    ``None`` if it does not compose here; the training then reports why)."""
     from hydra import compose, initialize_config_dir
 
     try:
         with initialize_config_dir(str(train.resolve().parent), version_base=None):
-            return str(compose(config, overrides=overrides).env.id)
+            env = compose(config, overrides=overrides).env
+            return {"env": str(env.id), "backend": env.get("backend")}
     except Exception:  # noqa: BLE001 - any failure is train.py's to report
-        return None
+        return {"env": None, "backend": None}
+
+
+def planned_env(train: Path, config: str, overrides: list[str]) -> str | None:
+    """The env id the training runs will use (:func:`planned_settings`)."""
+    return planned_settings(train, config, overrides)["env"]
 
 
 def pooled_runs(results: list[Path], current: list[dict], final_episodes: int) -> list[dict]:
@@ -254,13 +267,15 @@ def pooled_runs(results: list[Path], current: list[dict], final_episodes: int) -
     ``<direction>_seed<seed>[_suffix]``) are already among ``current`` or in another pooled
     file (one seed counted twice), when a file scored its final policies on a different
     number of episodes, or when a record's env (or, for files from before records named
-    it, its number of actions) differs from the current runs'."""
+    it, its number of actions) or its ``env.backend`` (where both name one: records from
+    before 2026-12-22 do not) differs from the current runs'."""
 
     def actions(record: dict) -> int | None:
         shares = record.get("late_action_shares")
         return len(shares) if shares else None
 
     envs = {r["env"] for r in current if r.get("env")}
+    backends = {r["backend"] for r in current if r.get("backend")}
     action_counts = {actions(r) for r in current if actions(r)}
 
     seen = {run_key(r): "the runs of this analysis" for r in current}
@@ -275,6 +290,10 @@ def pooled_runs(results: list[Path], current: list[dict], final_episodes: int) -
             if envs and record.get("env") and record["env"] not in envs:
                 raise ValueError(f"--pool-with {path}: run {record['dir']} is on "
                                  f"{record['env']}, this analysis on {', '.join(envs)}")
+            if backends and record.get("backend") and record["backend"] not in backends:
+                raise ValueError(f"--pool-with {path}: run {record['dir']} trained on "
+                                 f"env.backend={record['backend']}, this analysis's runs on "
+                                 f"{', '.join(sorted(backends))} (their frames differ)")
             if action_counts and actions(record) and actions(record) not in action_counts:
                 raise ValueError(f"--pool-with {path}: run {record['dir']} has "
                                  f"{actions(record)} actions, this analysis's runs "
@@ -374,10 +393,10 @@ def main() -> None:
     for path in args.pool_with:  # before any training: a typo costs nothing
         if not path.is_file():
             parser.error(f"--pool-with {path}: no such file")
-    env = None if args.plot_only or not args.pool_with else planned_env(
-        RECIPES[args.recipe], args.config_name, overrides)
+    settings = ({"env": None, "backend": None} if args.plot_only or not args.pool_with
+                else planned_settings(RECIPES[args.recipe], args.config_name, overrides))
     planned = [] if args.plot_only else [  # the runs this invocation will train
-        {"dir": f"{d}_seed{seed}", "direction": d, "env": env}
+        {"dir": f"{d}_seed{seed}", "direction": d, **settings}
         for d in DIRECTIONS for seed in args.seeds]
     try:
         pooled_runs(args.pool_with, planned, args.final_episodes)
@@ -392,6 +411,7 @@ def main() -> None:
     per_run = [{"dir": r["dir"], "direction": r["direction"], "env": r.get("env"),
                 "frames": r["frames"],
                 "code_version": r.get("code_version"),  # the commit that trained it
+                "backend": r.get("backend"),  # env.backend: runs on two are not pooled
                 "final_eval_return": r["final_eval_return"],
                 "final_sampled_return": (final_sampled_return(Path(r["dir"]),
                                                               args.final_episodes)

@@ -10,6 +10,7 @@ view (the report's experiment compares them).
     python recipes/trpo/train.py                                  # CartPole-v1
     python recipes/trpo/train.py --config-name config_pendulum    # Gaussian policy
     python recipes/trpo/train.py --config-name config_atari       # the report's Breakout setup
+    python recipes/trpo/train.py --config-name config_atari env=breakout  # on gymnasium
     python recipes/trpo/train.py checkpoint.resume=outputs/trpo/<run>/checkpoints
 
 Writes config.yaml, summary.json, learning_curve.png, the logger's files and
@@ -69,7 +70,8 @@ def check_config(cfg: DictConfig) -> None:
     check(cfg.sampling in ("single_path", "vine"), "sampling",
           f"single_path or vine, got {cfg.sampling!r}")
     check(cfg.sampling != "vine" or cfg.env.backend == "gymnasium", "sampling",
-          "vine restores single emulators: it needs env.backend=gymnasium")
+          "vine restores single emulators: it needs env.backend=gymnasium (env=breakout "
+          "on Breakout)")
     if cfg.sampling == "vine":
         for key in ("n_states", "rollout_length", "stride"):
             check(isinstance(cfg.vine[key], int) and cfg.vine[key] >= 1, f"vine.{key}",

@@ -20,7 +20,7 @@ from recipe_cli import ROOT, options_first, run_in_process
 CARTPOLE = ["env.num_envs=4", "collector.frames_per_batch=256", "eval.interval_frames=256",
             "eval.episodes=3", "eval.max_steps=200", "logger.backend=none",
             "checkpoint.interval=1"]
-BREAKOUT = ["--config-name", "config_atari", "env.num_envs=2",
+BREAKOUT = ["--config-name", "config_atari", "env=breakout", "env.num_envs=2",  # gymnasium
             "collector.frames_per_batch=64", "eval.interval_frames=128", "eval.episodes=2",
             "eval.max_steps=200", "logger.backend=none", "checkpoint.interval=1"]
 # per-iteration rows in summary.json

@@ -25,7 +25,7 @@ def _hydra(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.parametrize("recipe,config,group", [
-    ("trpo", "config_atari", "env=breakout"), ("trpo", "config_pendulum", "env=pendulum"),
+    ("trpo", "config_atari", "env=breakout_native"), ("trpo", "config_pendulum", "env=pendulum"),
     ("trpo", "config_sample_efficient", "preset=sample_efficient"),
     ("trpo", "config_acrobot", "env=acrobot"), ("reps", "config_atari", "env=breakout"),
     ("reps", "config_pendulum", "env=pendulum"), ("reps", "config_riverswim", "env=riverswim"),

@@ -201,12 +201,12 @@ def test_pendulum_gaussian_policy_improves(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("interleave", [1, 2])
 def test_the_native_atari_backend_trains_and_resumes_with_new_episodes(tmp_path, interleave):
-    """config_atari with env.backend=ale_vector, by TorchRL's Collector or in two
-    interleaved groups (then with the update on every core, as env=breakout_native): the
+    """config_atari (env=breakout_native) by TorchRL's Collector or in two interleaved
+    groups (then with the update on every core, config_atari's default): the
     report's policy trains on AtariVectorEnv's frames, and a
     resume from a checkpoint continues the networks and says that the emulators start new
     episodes."""
-    tiny = ["env.backend=ale_vector", "env.emulator_threads=1", "env.num_envs=2",
+    tiny = ["env.emulator_threads=1", "env.num_envs=2",
             f"collector.interleave={interleave}", f"update_threads={2 - interleave}",
             "collector.frames_per_batch=64", "eval.interval_frames=128", "eval.episodes=1",
             "eval.max_steps=20", "optim.critic_epochs=1", "logger.backend=none",
@@ -248,7 +248,8 @@ def test_interleave_settings_are_checked():
 def test_vine_needs_the_gymnasium_backend():
     assert check_config_error("trpo", "env=breakout", "env.backend=ale_vector",
                               "sampling=vine") == (
-        "sampling: vine restores single emulators: it needs env.backend=gymnasium")
+        "sampling: vine restores single emulators: it needs env.backend=gymnasium (env=breakout "
+        "on Breakout)")
 
 
 @pytest.mark.slow
@@ -293,12 +294,17 @@ def test_kl_direction_script_compares_both_directions(tmp_path):
     out = tmp_path / "kl"
     proc = subprocess.run(
         [sys.executable, str(SCRIPT.with_name("kl_direction.py")), "--seeds", "0",
-         "--out", str(out), "--", *SMALL, "collector.total_frames=4096"],
+         "--out", str(out), "--", *SMALL, "collector.total_frames=4096", "update_threads=2"],
         capture_output=True, text=True, timeout=300, cwd=ROOT,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     sweep = OmegaConf.load(out / "multirun.yaml")  # one Hydra multirun, on joblib
     assert sweep.hydra.launcher._target_.endswith("JoblibLauncher")
+    # the jobs share the cores: update_threads=null unless the command line sets it
+    assert "update_threads=null" in sweep.hydra.overrides.task
+    for job in ("forward_seed0", "reverse_seed0"):
+        threads = json.loads((out / job / "summary.json").read_text())["threads"]
+        assert threads == {"collection": 1, "update": 2}  # the command line's, later, wins
     result = json.loads((out / "kl_direction.json").read_text())
     assert set(result["by_direction"]) == {"forward", "reverse"}
     for direction in ("forward", "reverse"):
@@ -341,7 +347,7 @@ def test_tensorboard_logger_records_every_evaluation(tmp_path):
 
 @pytest.mark.slow
 def test_vine_on_breakout_takes_a_step_with_the_reports_policy(tmp_path):
-    proc = run(tmp_path / "run", "--config-name", "config_atari", "sampling=vine",
+    proc = run(tmp_path / "run", "--config-name", "config_atari", "env=breakout", "sampling=vine",
                "vine.n_states=2", "vine.rollout_length=3", "vine.stride=2",
                "collector.frames_per_batch=8", "collector.total_frames=8", "env.num_envs=8",
                "eval.episodes=1", "eval.max_steps=20", small=False, timeout=300)

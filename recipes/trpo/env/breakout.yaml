@@ -4,6 +4,9 @@
 # (env.grayscale=transform: RGB → ToTensorImage → TorchRL's GrayScale → Resize → flatten);
 # policy: one 64-unit layer and a softmax over the actions (262,468 parameters on
 # Breakout). Space Invaders: env.id=ALE/SpaceInvaders-v5.
+# The gymnasium backend (one gymnasium ALE env per copy, stepped in Python): its
+# checkpoints save the emulators, so a resume is exact, and sampling=vine runs on it.
+# config_atari is env=breakout_native, the same setup on ale-py's C++ vector env.
 env:
   id: ALE/Breakout-v5          # v5: frame skip 4, sticky actions 0.25, full action set off
   num_envs: 8

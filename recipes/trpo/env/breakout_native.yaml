@@ -7,8 +7,9 @@
 # one-thread stepping against 67% for ale_vector alone, and a 2M-frame forward-KL run,
 # seed 0, within the three gymnasium seeds' spread; on the 2-core AMD machine, Breakout
 # training 1.29x and 1.41x the gymnasium backend's frames/s in two runs (docs/trpo.md, item 11).
-# Not the default: ale-py cannot save its emulators, so a resume starts new episodes, and
-# sampling=vine needs the gymnasium backend.
+# config_atari's default since its 2M-frame runs matched the gymnasium backend's. ale-py
+# cannot save its emulators, so a resume starts new episodes (the networks, optimizers
+# and RNGs resume exactly), and sampling=vine needs the gymnasium backend: env=breakout.
 #   python recipes/trpo/train.py env=breakout_native
 defaults:
   - breakout
