@@ -31,8 +31,9 @@ enters the proximal step to first order; TRPO's only through the line search).
     python recipes/trpo/kl_direction.py --recipe mdpo --config-name config_minatar \
         --seeds 0 1 2 3 4 --out outputs/kl_direction/minatar_mdpo -- checkpoint.interval=0
     python recipes/trpo/kl_direction.py --plot-only RUN_DIR [RUN_DIR ...] --out DIR
-    python recipes/trpo/kl_direction.py --config-name config_atari --seeds 3 \
-        --pool-with benchmarks/results/kl_direction_breakout/kl_direction.json --out DIR
+    python recipes/trpo/kl_direction.py --config-name config_atari --seeds 5 \\
+        --pool-with benchmarks/results/kl_direction_breakout_seeds0_4/kl_direction.json \\
+        --out DIR -- env=breakout   # those runs' gymnasium backend: two are not pooled
 
 ``--pool-with`` adds the runs of earlier analyses (their ``kl_direction.json``) to the
 comparison, so seeds trained in different sessions are tested together; the plot shows
