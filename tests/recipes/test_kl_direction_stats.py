@@ -167,43 +167,37 @@ def test_the_planned_env_is_the_composed_config_s_so_pooling_checks_it_before_tr
     assert kl.planned_env(train, "no_such_config", []) is None
 
 
-def test_the_cli_refuses_another_game_s_runs_before_training(tmp_path):
+def _refused_before_training(tmp_path, record: dict) -> str:
+    """Run kl_direction.py on config_atari pooled with a file holding ``record``: it must
+    stop with status 2 before training or writing anything; its last stderr line."""
     import json
     import subprocess
     import sys
 
-    other = tmp_path / "invaders.json"
-    other.write_text(json.dumps({"final_episodes": 32, "per_run": [
-        {"dir": "o/forward_seed0", "direction": "forward", "env": "ALE/SpaceInvaders-v5"}]}))
+    pooled = tmp_path / "pooled.json"
+    pooled.write_text(json.dumps({"final_episodes": 32, "per_run": [record]}))
     proc = subprocess.run([sys.executable, str(kl.TRAIN.with_name("kl_direction.py")),
                            "--config-name", "config_atari", "--seeds", "3", "--out",
-                           str(tmp_path / "out"), "--pool-with", str(other)],
+                           str(tmp_path / "out"), "--pool-with", str(pooled)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines()[-1].endswith(
-        "on ALE/SpaceInvaders-v5, this analysis on ALE/Breakout-v5")
     assert not (tmp_path / "out").exists()  # nothing trained, nothing written
+    return proc.stderr.strip().splitlines()[-1]
+
+
+def test_the_cli_refuses_another_game_s_runs_before_training(tmp_path):
+    line = _refused_before_training(tmp_path, {"dir": "o/forward_seed0", "direction": "forward",
+                                               "env": "ALE/SpaceInvaders-v5"})
+    assert line.endswith("on ALE/SpaceInvaders-v5, this analysis on ALE/Breakout-v5")
 
 
 def test_the_cli_refuses_another_backends_runs_before_training(tmp_path):
     """config_atari is the native backend: its runs are not pooled with gymnasium ones
     (their frames differ), unless the command line picks env=breakout."""
-    import json
-    import subprocess
-    import sys
-
-    gymnasium = tmp_path / "gymnasium.json"
-    gymnasium.write_text(json.dumps({"final_episodes": 32, "per_run": [
-        {"dir": "g/forward_seed0", "direction": "forward", "env": "ALE/Breakout-v5",
-         "backend": "gymnasium"}]}))
-    proc = subprocess.run([sys.executable, str(kl.TRAIN.with_name("kl_direction.py")),
-                           "--config-name", "config_atari", "--seeds", "3", "--out",
-                           str(tmp_path / "out"), "--pool-with", str(gymnasium)],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines()[-1].endswith(
-        "trained on env.backend=gymnasium, this analysis's runs on ale_vector (their frames "
-        "differ)")
-    assert not (tmp_path / "out").exists()  # nothing trained, nothing written
+    line = _refused_before_training(tmp_path, {"dir": "g/forward_seed0", "direction": "forward",
+                                               "env": "ALE/Breakout-v5",
+                                               "backend": "gymnasium"})
+    assert line.endswith("trained on env.backend=gymnasium, this analysis's runs on ale_vector "
+                         "(their frames differ)")
     assert kl.planned_settings(kl.TRAIN, "config_atari", ["env=breakout"]) == {
         "env": "ALE/Breakout-v5", "backend": "gymnasium"}  # the pooling command's choice
