@@ -32,11 +32,11 @@ Reported, never asserted.
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib.util
 import json
 import math
 import os
-import re
 import sys
 from collections import Counter
 from pathlib import Path
@@ -46,7 +46,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 from run import git_commit  # noqa: E402
 
 
-def _kl_direction():
+@functools.cache
+def _kl_direction():  # recipes/trpo/kl_direction.py, loaded once
     spec = importlib.util.spec_from_file_location(
         "recipes_kl_direction", ROOT / "recipes" / "trpo" / "kl_direction.py")
     module = importlib.util.module_from_spec(spec)
@@ -75,17 +76,6 @@ def runs_of(path: Path, direction: str) -> tuple[list[dict], dict]:
                     "late_fraction": result.get("late_fraction")}
 
 
-def quantities(action_names: list[str] | None, n_actions: int) -> dict:
-    """label → the value a per-run record gives (None where it has none)."""
-    table = {"final sampled return": lambda r: r.get("final_sampled_return"),
-             "final policy entropy (nats)": lambda r: r.get("final_policy_entropy")}
-    for i in range(n_actions):
-        name = action_names[i] if action_names and i < len(action_names) else f"action {i}"
-        table[f"share of {name}, last 10% of frames"] = (
-            lambda r, i=i: r["late_action_shares"][i] if r.get("late_action_shares") else None)
-    return table
-
-
 def check_comparable(records: list[dict]) -> None:
     """``ValueError`` (one line) unless the records can be compared: each run once, one
     env, one number of actions, one run length, and finite values."""
@@ -100,7 +90,7 @@ def check_comparable(records: list[dict]) -> None:
     actions = {len(r["late_action_shares"]) for r in records if r.get("late_action_shares")}
     if len(actions) > 1:
         raise ValueError(f"the runs have different numbers of actions: {sorted(actions)}")
-    for label, value in quantities(None, max(actions, default=0)).items():
+    for label, value in _kl_direction().quantities(records, None).items():
         for r in records:
             v = value(r)
             if v is not None and not math.isfinite(v):
@@ -108,8 +98,9 @@ def check_comparable(records: list[dict]) -> None:
 
 
 def _seed(record: dict) -> str | None:
-    match = re.search(r"_seed(\d+)", Path(record["dir"]).name)
-    return match.group(1) if match else None
+    """"seed S" from the run's folder name (``kl_direction.run_key``), else None."""
+    seed = _kl_direction().run_key({"direction": "", **record})[1]
+    return seed if seed.startswith("seed ") else None
 
 
 def match(reference: list[dict], candidate: list[dict],
@@ -128,10 +119,8 @@ def match(reference: list[dict], candidate: list[dict],
         (0.5, [2.0, 3.0], 2)
     """
     kl = _kl_direction()
-    shares = next((r["late_action_shares"] for r in reference + candidate
-                   if r.get("late_action_shares")), None)
     table = {}
-    for label, value in quantities(action_names, len(shares or [])).items():
+    for label, value in kl.quantities(reference + candidate, action_names).items():
         ref = [value(r) for r in reference if value(r) is not None]
         new = [value(r) for r in candidate if value(r) is not None]
         if not ref or not new:

@@ -216,19 +216,25 @@ def run_key(record: dict) -> tuple[str, str]:
     return record["direction"], (f"seed {match.group(1)}" if match else name)
 
 
+def quantities(per_run: list[dict], action_names: list[str] | None) -> dict:
+    """label → the value a per-run record gives (``None`` where it has none): the final
+    sampled return, the final entropy and the late share of each action."""
+    table = {"final sampled return": lambda r: r.get("final_sampled_return"),
+             "final policy entropy (nats)": lambda r: r.get("final_policy_entropy")}
+    shares = next((r["late_action_shares"] for r in per_run if r.get("late_action_shares")),
+                  None)
+    for i in range(len(shares or [])):
+        name = action_names[i] if action_names and i < len(action_names) else f"action {i}"
+        table[f"share of {name}, last 10% of frames"] = (
+            lambda r, i=i: r["late_action_shares"][i] if r.get("late_action_shares") else None)
+    return table
+
+
 def comparison_table(per_run: list[dict], action_names: list[str] | None) -> dict:
     """Every compared quantity: each direction's values, the reverse − forward test, and
     the paired test over the seeds that have both directions."""
-    quantities = {"final sampled return": lambda r: r["final_sampled_return"],
-                  "final policy entropy (nats)": lambda r: r["final_policy_entropy"]}
-    shares = next((r["late_action_shares"] for r in per_run if r["late_action_shares"]), None)
-    for i in range(len(shares or [])):
-        name = (action_names or [])[i] if action_names and i < len(action_names) else (
-            f"action {i}")
-        quantities[f"share of {name}, last 10% of frames"] = (
-            lambda r, i=i: r["late_action_shares"][i] if r["late_action_shares"] else None)
     table = {}
-    for label, value in quantities.items():
+    for label, value in quantities(per_run, action_names).items():
         values = {d: [value(r) for r in per_run if r["direction"] == d and value(r) is not None]
                   for d in DIRECTIONS}
         keyed = [(run_key(r), value(r)) for r in per_run if "dir" in r and value(r) is not None]
