@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -109,6 +110,42 @@ def recipe_summary(script: Path, overrides: Sequence[str], *, cwd: Path,
             raise RuntimeError(f"{label or Path(script).parent.name} run failed:\n"
                                f"{proc.stderr[-2000:]}")
         return json.loads((run_dir / "summary.json").read_text())
+
+
+def paired_rounds(cases: Sequence[str], measure: Callable[[str, int], dict], rounds: int,
+                  baseline: str) -> dict:
+    """Time every case once per round, in order, ``rounds`` times, and compare each case
+    with ``baseline`` within its round: runs seconds apart share a noisy machine's drift,
+    so the ratio of their frames/s cancels most of it. ``measure(case, round)`` runs one
+    and returns its record, with ``fps``.
+
+    Returns ``runs`` (the records, in the order run), ``median_fps`` (case → median over
+    rounds), ``ratios`` (case → the per-round ratios ÷ ``baseline``) and ``median_ratios``.
+
+    Example:
+        >>> speed = {"slow": 100.0, "fast": 150.0}
+        >>> out = paired_rounds(["slow", "fast"], lambda c, r: {"fps": speed[c] + r}, 2,
+        ...                     "slow")
+        round 0: slow 100 frames/s
+        round 0: fast 150 frames/s
+        round 1: slow 101 frames/s
+        round 1: fast 151 frames/s
+        >>> out["median_fps"], [round(x, 4) for x in out["ratios"]["fast"]]
+        ({'slow': 100.5, 'fast': 150.5}, [1.5, 1.495])
+    """
+    if baseline not in cases:
+        raise ValueError(f"the baseline {baseline!r} is not among the cases {list(cases)}")
+    runs, fps = [], {case: [] for case in cases}
+    for r in range(rounds):
+        for case in cases:
+            runs.append(measure(case, r))
+            fps[case].append(float(runs[-1]["fps"]))
+            print(f"round {r}: {case} {fps[case][-1]:,.0f} frames/s", flush=True)
+    ratios = {case: [x / b for x, b in zip(fps[case], fps[baseline], strict=True)]
+              for case in cases if case != baseline}
+    return {"runs": runs, "median_fps": {c: statistics.median(v) for c, v in fps.items()},
+            "ratios": ratios,
+            "median_ratios": {c: statistics.median(v) for c, v in ratios.items()}}
 
 
 def recorded_command(script: str, argv: Sequence[str]) -> str:

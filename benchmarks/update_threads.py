@@ -32,7 +32,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).parent))
-from protocol import recipe_summary, recorded_command  # noqa: E402
+from protocol import paired_rounds, recipe_summary, recorded_command  # noqa: E402
 from run import git_commit  # noqa: E402
 
 VARIANTS = {"one_thread": "update_threads=null", "all_cores": "update_threads=0"}
@@ -76,21 +76,18 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error(f"--rounds and --batches must be ≥ 1, got {args.rounds} and "
                      f"{args.batches}")
     stamp = git_commit(args.out)
-    runs = []
-    for r in range(args.rounds):
-        for variant in VARIANTS:
-            runs.append(train_fps(args.recipe, args.config, variant, args.batches, r, extra))
-            print(f"round {r}: {variant} {runs[-1]['fps']:,.0f} frames/s", flush=True)
-    fps = {v: [x["fps"] for x in runs if x["variant"] == v] for v in VARIANTS}
-    ratios = [a / o for a, o in zip(fps["all_cores"], fps["one_thread"], strict=True)]
+    timed = paired_rounds(
+        list(VARIANTS), lambda variant, r: train_fps(args.recipe, args.config, variant,
+                                                     args.batches, r, extra),
+        args.rounds, baseline="one_thread")
+    ratios = timed["ratios"]["all_cores"]
     result = {"commit": stamp, "date": str(date.today()),
               "machine": f"{os.cpu_count()} cores, {platform.machine()}",
               "command": recorded_command("update_threads.py", argv),
               "recipe": args.recipe, "config": f"recipes/{args.recipe}/{args.config}.yaml",
-              "batches_per_run": args.batches,
-              "median_fps": {v: statistics.median(x) for v, x in fps.items()},
+              "batches_per_run": args.batches, "median_fps": timed["median_fps"],
               "paired_ratios": ratios, "median_ratio": statistics.median(ratios),
-              "runs": runs}
+              "runs": timed["runs"]}
     if (now := git_commit(args.out)) != stamp:
         result["note"] = f"HEAD moved during the runs (now {now})"
     args.out.mkdir(parents=True, exist_ok=True)

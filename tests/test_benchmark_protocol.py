@@ -18,6 +18,7 @@ from protocol import (  # noqa: E402
     iqm,
     median,
     missing_as,
+    paired_rounds,
     recorded_command,
 )
 
@@ -38,6 +39,26 @@ def test_aggregates():
     assert lo == hi == 5.0
     lo, hi = bootstrap_ci(list(range(100)), seed=1)
     assert lo < median(list(range(100))) < hi and hi - lo < 30
+
+
+def test_paired_rounds_compares_each_case_with_the_baseline_of_its_own_round(capsys):
+    # a machine that slows down by half over the rounds: the ratios see none of it
+    order = []
+
+    def measure(case, r):
+        order.append((case, r))
+        return {"case": case, "fps": {"base": 100.0, "fast": 180.0}[case] / (1 + r)}
+
+    out = paired_rounds(["base", "fast"], measure, 3, baseline="base")
+    assert order == [("base", 0), ("fast", 0), ("base", 1), ("fast", 1), ("base", 2),
+                     ("fast", 2)]
+    assert out["ratios"] == {"fast": pytest.approx([1.8, 1.8, 1.8], abs=1e-12)}
+    assert out["median_ratios"]["fast"] == pytest.approx(1.8, abs=1e-12)
+    assert out["median_fps"] == {"base": 50.0, "fast": 90.0}
+    assert [run["case"] for run in out["runs"]] == [case for case, _ in order]
+    assert "round 2: fast 60 frames/s" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="the baseline 'slow' is not among the cases"):
+        paired_rounds(["base"], measure, 1, baseline="slow")
 
 
 def test_recorded_command_drops_the_output_folder_and_keeps_the_rest():
