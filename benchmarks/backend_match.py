@@ -142,6 +142,109 @@ def match(reference: list[dict], candidate: list[dict],
     return table
 
 
+def stratified_compare(strata: list[tuple[list[float], list[float]]], resamples: int = 10_000,
+                       seed: int = 0) -> dict:
+    """candidate − reference over several strata (here the two KL directions): the
+    strata's differences of means, averaged with weights w = n_ref·n_cand / (n_ref +
+    n_cand) (each stratum as much as its sample sizes tell), a percentile bootstrap 95%
+    interval (each stratum's two sets resampled within themselves) and a two-sided
+    permutation p that swaps the set labels only within a stratum (exact when the
+    arrangements are at most 200,000, else ``resamples`` random ones). A difference
+    between the strata (one direction scoring higher, and run more on one side) so
+    cannot pass for one between the sets. ``strata`` holds, per stratum, (reference
+    values, candidate values).
+
+    Example:
+        >>> out = stratified_compare([([1.0, 2.0], [3.0, 4.0]), ([10.0, 11.0], [12.0, 13.0])])
+        >>> out["difference"], out["n_arrangements"], round(out["p_value"], 4)
+        (2.0, 36, 0.0556)
+    """
+    import itertools
+
+    import numpy as np
+
+    cells = [(np.asarray(r, dtype=float), np.asarray(c, dtype=float)) for r, c in strata]
+    if any(len(r) < 1 or len(c) < 1 for r, c in cells):
+        raise ValueError("every stratum needs at least one value on each side")
+    weights = np.array([len(r) * len(c) / (len(r) + len(c)) for r, c in cells])
+
+    def pooled(parts) -> float:
+        differences = np.array([c.mean() - r.mean() for r, c in parts])
+        return float(weights @ differences / weights.sum())
+
+    observed = pooled(cells)
+    rng = np.random.default_rng(seed)
+    boot = [pooled([(rng.choice(r, len(r)), rng.choice(c, len(c))) for r, c in cells])
+            for _ in range(resamples)]
+    pools = [np.concatenate([r, c]) for r, c in cells]
+    arrangements = math.prod(math.comb(len(v), len(c))
+                             for v, (_, c) in zip(pools, cells, strict=True))
+
+    def split(values: np.ndarray, chosen) -> tuple[np.ndarray, np.ndarray]:
+        mask = np.zeros(len(values), dtype=bool)
+        mask[list(chosen)] = True
+        return values[~mask], values[mask]
+
+    if arrangements <= 200_000:
+        per_stratum = [[split(v, chosen) for chosen in itertools.combinations(
+            range(len(v)), len(c))] for v, (_, c) in zip(pools, cells, strict=True)]
+        null = [pooled(parts) for parts in itertools.product(*per_stratum)]
+    else:
+        null = [pooled([split(v, rng.choice(len(v), len(c), replace=False))
+                        for v, (_, c) in zip(pools, cells, strict=True)]) for _ in range(resamples)]
+    extreme = np.abs(np.asarray(null)) >= abs(observed) - 1e-12
+    low, high = np.percentile(boot, [2.5, 97.5])
+    return {"difference": float(observed), "ci95": [float(low), float(high)],
+            "p_value": float(extreme.mean()), "n_arrangements": int(arrangements),
+            "exact": arrangements <= 200_000}
+
+
+def match_both(reference: dict[str, list[dict]], candidate: dict[str, list[dict]],
+               action_names: list[str] | None = None) -> dict:
+    """Per quantity, candidate − reference with both directions' runs
+    (:func:`stratified_compare`, the directions as strata), and each direction's own
+    difference of means. ``reference`` and ``candidate`` map a direction to its runs."""
+    kl = _kl_direction()
+    everything = [r for runs in (*reference.values(), *candidate.values()) for r in runs]
+    table = {}
+    for label, value in kl.quantities(everything, action_names).items():
+        strata, per_direction = [], {}
+        for direction in reference:
+            ref = [value(r) for r in reference[direction] if value(r) is not None]
+            new = [value(r) for r in candidate[direction] if value(r) is not None]
+            if ref and new:
+                strata.append((ref, new))
+                per_direction[direction] = {"reference": ref, "candidate": new,
+                                            "difference": sum(new) / len(new)
+                                            - sum(ref) / len(ref)}
+        if strata:
+            table[label] = {**stratified_compare(strata), "by_direction": per_direction,
+                            "reference": [v for r, _ in strata for v in r],
+                            "candidate": [v for _, c in strata for v in c]}
+    return table
+
+
+def both_to_markdown(table: dict, names: tuple[str, str]) -> str:
+    reference, candidate = names
+    directions = list(next(iter(table.values()))["by_direction"]) if table else []
+    lines = [f"| quantity | {reference} (n) | {candidate} (n) | {candidate} − {reference}, "
+             f"both directions | bootstrap 95% interval | permutation p within directions | "
+             + " | ".join(f"{d}: {candidate} − {reference}" for d in directions) + " |",
+             "|---|---|---|---|---|---|" + "---|" * len(directions)]
+
+    def mean(values: list[float]) -> str:
+        return f"{sum(values) / len(values):.3g} ({len(values)})"
+
+    for label, row in table.items():
+        low, high = row["ci95"]
+        lines.append(f"| {label} | {mean(row['reference'])} | {mean(row['candidate'])} | "
+                     f"{row['difference']:+.3g} | [{low:+.3g}, {high:+.3g}] | "
+                     f"{row['p_value']:.3g} | " + " | ".join(
+                         f"{row['by_direction'][d]['difference']:+.3g}"
+                         if d in row["by_direction"] else "—" for d in directions) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def to_markdown(table: dict, names: tuple[str, str]) -> str:
     import numpy as np
 
@@ -175,23 +278,30 @@ def main(argv: list[str] | None = None) -> dict:
                         help="kl_direction.json files of the reference runs")
     parser.add_argument("--candidate", type=Path, nargs="+", required=True,
                         help="kl_direction.json files of the runs to compare with them")
-    parser.add_argument("--direction", choices=("forward", "reverse"), default="forward")
+    parser.add_argument("--direction", choices=("forward", "reverse", "both"),
+                        default="forward",
+                        help="both: the two directions' runs together, the directions "
+                             "as strata (backend_match_both.json)")
     parser.add_argument("--names", nargs=2, default=None, metavar=("REFERENCE", "CANDIDATE"),
                         help="the two sets' labels (default: the first files' folder names)")
     parser.add_argument("--action-names", nargs="+", default=None)
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
+    directions = ("forward", "reverse") if args.direction == "both" else (args.direction,)
     sets, settings = {}, {}
+    by_direction = {side: {d: [] for d in directions} for side in ("reference", "candidate")}
     for side in ("reference", "candidate"):
         sets[side] = []
         for path in getattr(args, side):
             if not path.is_file():
                 parser.error(f"--{side} {path}: no such file")
-            try:
-                records, settings[path] = runs_of(path, args.direction)
-            except ValueError as error:
-                parser.error(f"--{side} {error}")
-            sets[side] += records
+            for direction in directions:
+                try:
+                    records, settings[path] = runs_of(path, direction)
+                except ValueError as error:
+                    parser.error(f"--{side} {error}")
+                sets[side] += records
+                by_direction[side][direction] += records
     for key, what in (("final_episodes", "numbers of final-policy episodes"),
                       ("late_fraction", "late fractions")):
         if len({s[key] for s in settings.values()}) > 1:
@@ -202,7 +312,13 @@ def main(argv: list[str] | None = None) -> dict:
     except ValueError as error:
         parser.error(str(error))
     names = tuple(args.names or (args.reference[0].parent.name, args.candidate[0].parent.name))
-    table = match(sets["reference"], sets["candidate"], args.action_names)
+    if args.direction == "both":
+        table = match_both(by_direction["reference"], by_direction["candidate"],
+                           args.action_names)
+        name, markdown = "backend_match_both", both_to_markdown(table, names)
+    else:
+        table = match(sets["reference"], sets["candidate"], args.action_names)
+        name, markdown = "backend_match", to_markdown(table, names)
     args.out.mkdir(parents=True, exist_ok=True)
     result = {"command": " ".join(["python benchmarks/backend_match.py",
                                    *(sys.argv[1:] if argv is None else argv)]),
@@ -213,9 +329,9 @@ def main(argv: list[str] | None = None) -> dict:
                               for r in records] for side, records in sets.items()},
               "final_episodes": next(iter(settings.values()))["final_episodes"],
               "comparison": table}
-    (args.out / "backend_match.json").write_text(json.dumps(result, indent=1))
-    (args.out / "backend_match.md").write_text(to_markdown(table, names))
-    print(to_markdown(table, names))
+    (args.out / f"{name}.json").write_text(json.dumps(result, indent=1))
+    (args.out / f"{name}.md").write_text(markdown)
+    print(markdown)
     return result
 
 

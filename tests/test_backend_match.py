@@ -108,3 +108,41 @@ def test_the_same_file_twice_on_one_side_is_refused(tmp_path, capsys):
         bm.main(["--reference", str(ref), "--candidate", str(new), str(new),
                  "--out", str(tmp_path / "out")])
     assert "a run is counted twice: n/forward_seed0" in capsys.readouterr().err
+
+
+def test_both_directions_permute_the_labels_only_within_a_direction(tmp_path):
+    # the reverse runs score 10 more on both sides, and the candidate ran 3 of its 4 runs
+    # reversed, the reference 1 of 4: pooled without strata, the means differ by 5
+    ref = _analysis(tmp_path / "gym" / "kl_direction.json", [
+        _record(f"g/forward_seed{i}", "forward", v, 1.0, [1.0]) for i, v in
+        enumerate((1.0, 2.0, 3.0))] + [_record("g/reverse_seed0", "reverse", 12.0, 1.0, [1.0])])
+    new = _analysis(tmp_path / "native" / "kl_direction.json", [
+        _record("n/forward_seed0", "forward", 2.0, 1.0, [1.0])] + [
+        _record(f"n/reverse_seed{i}", "reverse", v, 1.0, [1.0]) for i, v in
+        enumerate((11.0, 12.0, 13.0))])
+    result = bm.main(["--reference", str(ref), "--candidate", str(new), "--direction", "both",
+                      "--out", str(tmp_path / "out")])
+    row = result["comparison"]["final sampled return"]
+    assert np.mean([2, 11, 12, 13]) - np.mean([1, 2, 3, 12]) == 5.0
+    assert row["by_direction"]["forward"]["difference"] == pytest.approx(0.0, abs=1e-12)
+    assert row["by_direction"]["reverse"]["difference"] == pytest.approx(0.0, abs=1e-12)
+    assert row["difference"] == pytest.approx(0.0, abs=1e-12)  # the strata's, weighted
+    # exact over C(4,1)·C(4,3) = 16 arrangements, all as far from 0 as the observed one
+    assert row["exact"] and row["n_arrangements"] == 16
+    assert row["p_value"] == pytest.approx(1.0)
+
+    # weights n_ref·n_cand / (n_ref + n_cand): 3·1/4 and 1·3/4, equal here
+    one = bm.stratified_compare([([0.0, 0.0, 0.0], [3.0]), ([0.0], [1.0, 1.0, 1.0])])
+    assert one["difference"] == pytest.approx(2.0, abs=1e-12)
+    assert (tmp_path / "out" / "backend_match_both.json").is_file()
+    assert not (tmp_path / "out" / "backend_match.json").exists()
+
+
+def test_stratified_compare_draws_at_random_past_the_exact_limit():
+    rng = np.random.default_rng(1)
+    strata = [(list(rng.normal(size=12)), list(rng.normal(size=12) + 3.0)) for _ in range(2)]
+    out = bm.stratified_compare(strata, resamples=2000)
+    assert not out["exact"] and out["n_arrangements"] == 2704156 ** 2
+    assert out["p_value"] < 0.01 and out["ci95"][0] > 2.0
+    with pytest.raises(ValueError, match="at least one value on each side"):
+        bm.stratified_compare([([1.0], [])])
