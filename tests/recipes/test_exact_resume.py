@@ -108,7 +108,11 @@ def test_a_run_killed_at_a_random_moment_and_resumed_ends_as_the_uninterrupted_r
                           text=True, timeout=600, cwd=ROOT)
     assert full.returncode == 0, full.stderr[-2000:]
     # the victim: SIGKILL once iteration k's checkpoint is on disk, a random moment into
-    # iteration k + 1 (mid-collection, mid-update or mid-checkpoint: files are atomic)
+    # iteration k + 1 (mid-collection, mid-update or mid-checkpoint: files are atomic),
+    # the moment a fraction of the full run's training time per iteration, so that a fast
+    # machine cannot finish the run first
+    per_iteration = json.loads((tmp_path / "full" / "summary.json").read_text())[
+        "wall_s"] / iterations
     rng = random.Random(seed)
     k = rng.randint(1, iterations - 2)
     victim = subprocess.Popen(_cli(recipe, tmp_path / "victim", overrides),
@@ -119,7 +123,7 @@ def test_a_run_killed_at_a_random_moment_and_resumed_ends_as_the_uninterrupted_r
             assert victim.poll() is None, "the run ended before it could be killed"
             assert time.monotonic() < deadline
             time.sleep(0.02)
-        time.sleep(rng.uniform(0.0, 0.5))
+        time.sleep(rng.uniform(0.0, 0.8) * per_iteration)
         os.kill(victim.pid, signal.SIGKILL)
     finally:
         victim.wait(timeout=60)
