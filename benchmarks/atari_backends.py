@@ -35,7 +35,6 @@ import argparse
 import json
 import os
 import platform
-import statistics
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from datetime import date
@@ -139,7 +138,7 @@ def main(argv=None) -> dict:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "atari_backends.json").write_text(json.dumps(result, indent=1) + "\n")
     for b, v in timed["ratios"].items():
-        print(f"{b} ÷ gymnasium: {statistics.median(v):.2f} (median of "
+        print(f"{b} ÷ gymnasium: {timed['median_ratios'][b]:.2f} (median of "
               f"{[round(x, 3) for x in v]})")
     return result
 

@@ -25,7 +25,6 @@ import argparse
 import json
 import os
 import platform
-import statistics
 import sys
 from datetime import date
 from pathlib import Path
@@ -80,20 +79,20 @@ def main(argv: list[str] | None = None) -> dict:
         list(VARIANTS), lambda variant, r: train_fps(args.recipe, args.config, variant,
                                                      args.batches, r, extra),
         args.rounds, baseline="one_thread")
-    ratios = timed["ratios"]["all_cores"]
+    ratios, median = timed["ratios"]["all_cores"], timed["median_ratios"]["all_cores"]
     result = {"commit": stamp, "date": str(date.today()),
               "machine": f"{os.cpu_count()} cores, {platform.machine()}",
               "command": recorded_command("update_threads.py", argv),
               "recipe": args.recipe, "config": f"recipes/{args.recipe}/{args.config}.yaml",
               "batches_per_run": args.batches, "median_fps": timed["median_fps"],
-              "paired_ratios": ratios, "median_ratio": statistics.median(ratios),
+              "paired_ratios": ratios, "median_ratio": median,
               "runs": timed["runs"]}
     if (now := git_commit(args.out)) != stamp:
         result["note"] = f"HEAD moved during the runs (now {now})"
     args.out.mkdir(parents=True, exist_ok=True)
     name = f"update_threads_{args.recipe}_{args.config}.json"
     (args.out / name).write_text(json.dumps(result, indent=1) + "\n")
-    print(f"all cores ÷ one thread: {statistics.median(ratios):.2f} (median of "
+    print(f"all cores ÷ one thread: {median:.2f} (median of "
           f"{[round(x, 3) for x in ratios]})")
     return result
 
