@@ -13,6 +13,15 @@ prints the exact average reward ρ(π) instead (``mean``; no episodes). The epis
 the first of each of ``--episodes`` batched copies seeded with ``--seed`` (default 20000;
 the training evaluation of run seed s uses 10000 + episodes·s onward, ``evaluation_seed``,
 so for seeds below 1,000 these are other episodes).
+
+``--override env.KEY=VALUE`` (repeatable) changes one of the settings that build the
+evaluation env's observations (``env.backend``, ``env.grayscale``, ``env.normalize``,
+``env.emulator_threads``, ``env.physics``) before the env is built, so a policy trained
+on one Atari backend's frames is scored on the other's (the network is the same: both
+give 4096-vectors and the minimal action set). The output then records ``overrides``.
+
+    python recipes/evaluate.py RUN/checkpoints --episodes 32 --policy sample \
+        --override env.backend=gymnasium
 """
 
 from __future__ import annotations
@@ -36,24 +45,56 @@ from torchrl_mirror.training import (
     load_checkpoint,
 )
 
+OVERRIDABLE = ("backend", "grayscale", "normalize", "emulator_threads", "physics")
+
+
+def parse_overrides(overrides: list[str]) -> dict[str, object]:
+    """``["env.backend=gymnasium"]`` → ``{"backend": "gymnasium"}``: the env settings of
+    :data:`OVERRIDABLE`, each value read as YAML (so ``1`` is an int, ``null`` is None).
+
+    Example:
+        >>> parse_overrides(["env.backend=gymnasium", "env.emulator_threads=1"])
+        {'backend': 'gymnasium', 'emulator_threads': 1}
+    """
+    parsed: dict[str, object] = {}
+    for override in overrides:
+        key, sep, value = override.partition("=")
+        name = key.removeprefix("env.")
+        if not sep or not key.startswith("env.") or name not in OVERRIDABLE:
+            raise ConfigError(f"--override: env.KEY=VALUE with KEY one of {list(OVERRIDABLE)}, "
+                              f"got {override!r}")
+        parsed[name] = OmegaConf.create({"v": value}).v if value else value
+    return parsed
+
 
 def evaluate(path: str, episodes: int, policy: str | None, seed: int,
-             max_steps: int | None) -> dict:
+             max_steps: int | None, overrides: list[str] | None = None) -> dict:
+    changes = parse_overrides(overrides or [])
     state = load_checkpoint(path, setting="checkpoint")
     if not isinstance(state.get("config"), dict) or "actor" not in state:
         raise ConfigError(f"checkpoint: {path!r} holds no config and actor to evaluate")
     cfg = OmegaConf.create(state["config"])
+    if changes and is_finite(cfg.env.id):
+        raise ConfigError(f"--override: {cfg.env.id} is an exact finite MDP: it has no "
+                          "env settings to change")
+    for name, value in changes.items():
+        cfg.env[name] = value
     policy = policy or cfg.eval.policy
     if policy not in EVAL_POLICIES:
         raise ConfigError(f"--policy: one of {sorted(EVAL_POLICIES)}, got {policy!r}")
     if episodes < 1:
         raise ConfigError(f"--episodes: must be ≥ 1, got {episodes}")
-    env = make_env(cfg.env.id, 1 if is_finite(cfg.env.id) else episodes, seed=seed,
-                   **env_options(cfg))
+    try:
+        env = make_env(cfg.env.id, 1 if is_finite(cfg.env.id) else episodes, seed=seed,
+                       **env_options(cfg))
+    except ValueError as err:  # a setting make_env refuses, named in its message
+        raise ConfigError(str(err)) from None
     actor = configured_actor(cfg, env.observation_spec["observation"].shape[-1],
                              env.action_spec_unbatched)
     actor.load_state_dict(state["actor"])
     out = {"checkpoint": str(path), "frames": state.get("frames"), "env": cfg.env.id}
+    if changes:
+        out["overrides"] = {f"env.{name}": value for name, value in changes.items()}
     if is_finite(cfg.env.id):
         return {**out, "policy": "exact", "mean": exact_average_reward(
             actor, parse_finite_id(cfg.env.id))}
@@ -74,11 +115,14 @@ def main(argv=None) -> dict:
     parser.add_argument("--max-steps", type=int, default=None,
                         help="per episode (default: the checkpoint's eval.max_steps)")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--override", action="append", default=[], metavar="env.KEY=VALUE",
+                        help=f"change an env setting before the env is built (KEY one of "
+                             f"{', '.join(OVERRIDABLE)}); repeatable")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     try:
         result = evaluate(args.checkpoint, args.episodes, args.policy, args.seed,
-                          args.max_steps)
+                          args.max_steps, args.override)
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from None

@@ -81,6 +81,34 @@ def test_bad_arguments_stop_with_one_line(cartpole_run, args, message):
     assert proc.returncode == 2 and proc.stderr.strip().splitlines()[-1] == message
 
 
+@pytest.mark.parametrize("override,message", [
+    ("env.id=ALE/Pong-v5", "error: --override: env.KEY=VALUE with KEY one of ['backend', "
+     "'grayscale', 'normalize', 'emulator_threads', 'physics'], got 'env.id=ALE/Pong-v5'"),
+    ("backend=gymnasium", "error: --override: env.KEY=VALUE with KEY one of ['backend', "
+     "'grayscale', 'normalize', 'emulator_threads', 'physics'], got 'backend=gymnasium'"),
+    ("env.backend", "error: --override: env.KEY=VALUE with KEY one of ['backend', "
+     "'grayscale', 'normalize', 'emulator_threads', 'physics'], got 'env.backend'"),
+    ("env.backend=ale_vector",  # make_env's own refusal, as one line
+     "error: env.backend=ale_vector serves ALE ids (ALE/...), got 'CartPole-v1'"),
+    ("env.backend=emulator", "error: env.backend must be one of ['gymnasium', 'ale_vector'], "
+     "got 'emulator'"),
+])
+def test_a_bad_override_stops_with_one_line_naming_it(cartpole_run, override, message):
+    proc = evaluate(str(cartpole_run / "checkpoints"), "--override", override)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.strip().splitlines()[-1] == message
+
+
+def test_an_override_to_the_trained_value_changes_nothing_and_is_recorded(cartpole_run):
+    plain = json.loads(evaluate(str(cartpole_run / "checkpoints"), "--episodes", "3")
+                       .stdout.strip().splitlines()[-1])
+    same = json.loads(evaluate(str(cartpole_run / "checkpoints"), "--episodes", "3",
+                               "--override", "env.backend=gymnasium")
+                      .stdout.strip().splitlines()[-1])
+    assert "overrides" not in plain and same.pop("overrides") == {"env.backend": "gymnasium"}
+    assert same == plain
+
+
 def test_a_missing_checkpoint_is_named_by_the_command_line(tmp_path):
     proc = cli(EVALUATE, str(tmp_path / "nope.pt"))
     assert proc.returncode == 2 and proc.stdout == ""

@@ -1,0 +1,194 @@
+"""Is a backend's higher score in its policies or in its frames? Each run's final policy
+scored on both Atari backends' frames, the same episode seeds on each.
+
+    bash .ci/venv python benchmarks/cross_backend_eval.py \\
+        outputs/kl_direction/breakout_native/reverse_seed0 ... \\
+        outputs/kl_direction/breakout_gym_head/reverse_seed0 ... \\
+        --out benchmarks/results/cross_backend_eval
+
+Two things differ between a run on ``env.backend=gymnasium`` and one on
+``env.backend=ale_vector``: the policy it trains, and the frames it is scored on (the
+emulators' transitions are the same; the 64×64 resize kernel is not, docs/trpo.md item
+11). Scoring every policy on both (``recipes/evaluate.py --override env.backend=...``:
+the sampled policy, ``--episodes`` episodes seeded ``--seed`` + i) separates the two:
+
+- per training backend, the paired difference *native frames − gymnasium frames* over
+  its runs (mean, and ``kl_direction.compare_paired``'s sign-flip p-value): the frames'
+  effect on the same policies;
+- per evaluation backend, the difference *native-trained − gymnasium-trained*
+  (``kl_direction.compare``: bootstrap 95% interval, permutation p): the policies'
+  effect on the same frames.
+
+A run's backend is its checkpoint's ``env.backend``. The runs must share the env id and
+the number of actions (one network fits both backends' 4096-vectors); anything else is
+refused with one line before any episode runs. Writes cross_backend_eval.json (the
+commit, the command, every episode's return) and cross_backend_eval.md into --out.
+Reported, never asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import importlib.util
+import statistics
+import sys
+from pathlib import Path
+
+import torch
+
+from torchrl_mirror.envs import is_atari
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).parent))
+from protocol import recorded_command, write_result  # noqa: E402
+from run import git_commit  # noqa: E402
+
+BACKENDS = ("ale_vector", "gymnasium")
+
+
+@functools.cache
+def _script(path: str):
+    spec = importlib.util.spec_from_file_location(f"recipes_{Path(path).stem}", ROOT / path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def last_checkpoint(run_dir: Path) -> tuple[Path, dict]:
+    """The run's latest checkpoint and its config; ``ValueError`` naming the run folder
+    when it has none or the checkpoint holds no Atari config."""
+    checkpoints = sorted((run_dir / "checkpoints").glob("*.pt"))
+    if not checkpoints:
+        raise ValueError(f"{run_dir}: no checkpoints/*.pt")
+    state = torch.load(checkpoints[-1], map_location="cpu", weights_only=False)
+    config = state.get("config") if isinstance(state, dict) else None
+    env = config.get("env", {}) if isinstance(config, dict) else {}
+    if not is_atari(str(env.get("id"))) or env.get("backend") not in BACKENDS:
+        raise ValueError(f"{checkpoints[-1]}: not an Atari run's checkpoint (an ALE env id "
+                         f"and env.backend one of {list(BACKENDS)}), got env "
+                         f"{env.get('id')!r}")
+    return checkpoints[-1], config
+
+
+def plan(run_dirs: list[Path]) -> list[dict]:
+    """One record per run: folder, checkpoint, training backend, env id; ``ValueError``
+    when a run appears twice or the runs' env ids differ."""
+    records, seen = [], set()
+    for run_dir in run_dirs:
+        if run_dir.resolve() in seen:
+            raise ValueError(f"{run_dir}: given twice")
+        seen.add(run_dir.resolve())
+        checkpoint, config = last_checkpoint(run_dir)
+        records.append({"dir": str(run_dir), "checkpoint": str(checkpoint),
+                        "trained_on": config["env"]["backend"], "env": config["env"]["id"],
+                        "frames": None})
+    envs = sorted({r["env"] for r in records})
+    if len(envs) > 1:
+        raise ValueError(f"runs: one env id, got {envs}")
+    return records
+
+
+def score(records: list[dict], episodes: int, seed: int) -> None:
+    """Fill each record's ``returns[backend]``: its sampled policy on both backends."""
+    evaluate = _script("recipes/evaluate.py").evaluate
+    for record in records:
+        record["returns"] = {}
+        for backend in BACKENDS:
+            result = evaluate(record["checkpoint"], episodes, "sample", seed, None,
+                              [f"env.backend={backend}"])
+            record["frames"] = result["frames"]
+            record["returns"][backend] = result["returns"]
+            print(f"{record['dir']} (trained on {record['trained_on']}) on {backend}: "
+                  f"{result['mean']:.2f} ± {result['stderr']:.2f}", flush=True)
+
+
+nan = float("nan")
+
+
+def mean(values: list[float]) -> float:
+    return statistics.fmean(values) if values else nan
+
+
+def analyse(records: list[dict]) -> dict:
+    """The 2×2 table of mean returns and the two kinds of difference (module docstring)."""
+    kl = _script("recipes/trpo/kl_direction.py")
+    means = {r["dir"]: {b: mean(r["returns"][b]) for b in BACKENDS} for r in records}
+    groups = {t: [r for r in records if r["trained_on"] == t] for t in BACKENDS}
+    table = {t: {b: mean([means[r["dir"]][b] for r in runs]) for b in BACKENDS}
+             for t, runs in groups.items()}
+    frames_effect = {}
+    for trained_on, runs in groups.items():
+        pairs = [(means[r["dir"]]["gymnasium"], means[r["dir"]]["ale_vector"]) for r in runs]
+        frames_effect[trained_on] = {
+            "native_minus_gymnasium_frames": mean([n - g for g, n in pairs]),
+            **kl.compare_paired(pairs)}
+    policy_effect = {}
+    for evaluated_on in BACKENDS:
+        native = [means[r["dir"]][evaluated_on] for r in groups["ale_vector"]]
+        gym = [means[r["dir"]][evaluated_on] for r in groups["gymnasium"]]
+        # compare(forward, reverse) gives reverse − forward: here native − gymnasium.
+        policy_effect[evaluated_on] = (kl.compare(gym, native) if native and gym else
+                                       {"difference": nan, "ci95": [nan, nan], "p_value": nan})
+    return {"runs": len(records), "means": table, "per_run_means": means,
+            "frames_effect": frames_effect, "policy_effect": policy_effect}
+
+
+def to_markdown(result: dict) -> str:
+    def f(x: float) -> str:
+        return "—" if x != x else f"{x:+.2f}"
+
+    table, label = result["means"], {"ale_vector": "native", "gymnasium": "gymnasium"}
+    n = {t: sum(1 for r in result["records"] if r["trained_on"] == t) for t in BACKENDS}
+    lines = [f"# {result['env']}: final sampled policies on both backends' frames",
+             "", f"{result['episodes']} episodes per policy and backend, seeded "
+             f"{result['seed']} + i; commit {result['commit']}.", "",
+             "| trained on (runs) | native frames | gymnasium frames | native − gymnasium "
+             "frames | paired p |", "|---|---|---|---|---|"]
+    for t in BACKENDS:
+        effect = result["frames_effect"][t]
+        lines.append(f"| {label[t]} ({n[t]}) | {table[t]['ale_vector']:.2f} | "
+                     f"{table[t]['gymnasium']:.2f} | "
+                     f"{f(effect['native_minus_gymnasium_frames'])} | "
+                     f"{effect['paired_p_value']:.3g} |")
+    lines += ["", "| evaluated on | native-trained − gymnasium-trained | 95% interval | p |",
+              "|---|---|---|---|"]
+    for b in BACKENDS:
+        c = result["policy_effect"][b]
+        lines.append(f"| {label[b]} frames | {f(c['difference'])} | "
+                     f"[{f(c['ci95'][0])}, {f(c['ci95'][1])}] | {c['p_value']:.3g} |")
+    lines += ["", "| run | trained on | native frames | gymnasium frames |", "|---|---|---|---|"]
+    for r in result["records"]:
+        m = result["per_run_means"][r["dir"]]
+        lines.append(f"| {r['dir']} | {label[r['trained_on']]} | {m['ale_vector']:.2f} | "
+                     f"{m['gymnasium']:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> dict:
+    argv = sys.argv[1:] if argv is None else argv
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="+", type=Path, help="training run folders")
+    parser.add_argument("--episodes", type=int, default=32)
+    parser.add_argument("--seed", type=int, default=20_000)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args(argv)
+    try:
+        if args.episodes < 2:
+            raise ValueError(f"--episodes: must be ≥ 2, got {args.episodes}")
+        records = plan(args.runs)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+    torch.set_num_threads(args.threads)
+    score(records, args.episodes, args.seed)
+    result = {"commit": git_commit(), "command": recorded_command(Path(__file__).name, argv),
+              "env": records[0]["env"], "episodes": args.episodes, "seed": args.seed,
+              "records": records, **analyse(records)}
+    write_result(args.out, "cross_backend_eval", result, to_markdown(result))
+    return result
+
+
+if __name__ == "__main__":
+    main()

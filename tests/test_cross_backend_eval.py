@@ -1,0 +1,89 @@
+"""benchmarks/cross_backend_eval.py: each run's final policy on both Atari backends."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import statistics
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests" / "recipes"))
+from recipe_cli import run_in_process  # noqa: E402
+
+_spec = importlib.util.spec_from_file_location(
+    "cross_backend_eval", ROOT / "benchmarks" / "cross_backend_eval.py")
+xb = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(xb)
+
+
+def _fake_run(folder: Path, env: dict) -> Path:
+    (folder / "checkpoints").mkdir(parents=True)
+    torch.save({"config": {"env": env}, "actor": {}}, folder / "checkpoints" / "iteration_1.pt")
+    return folder
+
+
+@pytest.mark.parametrize("make,message", [
+    (lambda d: d / "empty", "empty: no checkpoints/*.pt"),
+    (lambda d: _fake_run(d / "cartpole", {"id": "CartPole-v1", "backend": "gymnasium"}),
+     "iteration_1.pt: not an Atari run's checkpoint (an ALE env id and env.backend one of "
+     "['ale_vector', 'gymnasium']), got env 'CartPole-v1'"),
+])
+def test_runs_it_cannot_score_are_refused_with_one_line_before_any_episode(
+        tmp_path, capsys, make, message):
+    run = make(tmp_path)
+    with pytest.raises(SystemExit) as stop:
+        xb.main([str(run), "--out", str(tmp_path / "out")])
+    assert stop.value.code == 2 and not (tmp_path / "out").exists()
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith("error: ") and line.endswith(message)
+
+
+def test_a_run_given_twice_or_two_games_are_refused(tmp_path):
+    a = _fake_run(tmp_path / "a", {"id": "ALE/Breakout-v5", "backend": "ale_vector"})
+    b = _fake_run(tmp_path / "b", {"id": "ALE/Pong-v5", "backend": "gymnasium"})
+    with pytest.raises(ValueError, match="given twice"):
+        xb.plan([a, a])
+    with pytest.raises(ValueError, match=r"one env id, got \['ALE/Breakout-v5', 'ALE/Pong-v5'\]"):
+        xb.plan([a, b])
+
+
+@pytest.mark.slow
+def test_native_and_gymnasium_runs_are_scored_on_both_frames_and_compared(tmp_path):
+    """Two tiny Breakout runs, one per backend: each policy's episodes on its own backend
+    are recipes/evaluate.py's, and the table's differences are the per-run means'."""
+    tiny = ["env.emulator_threads=1", "env.num_envs=2", "collector.frames_per_batch=64",
+            "collector.total_frames=64", "eval.interval_frames=128", "eval.episodes=1",
+            "eval.max_steps=30", "optim.critic_epochs=1", "logger.backend=none",
+            "checkpoint.interval=1", "update_threads=null", "collector.interleave=1"]
+    runs = {}
+    for env in ("breakout_native", "breakout"):
+        runs[env] = tmp_path / env
+        code, err = run_in_process("trpo", runs[env], "--config-name", "config_atari",
+                                   f"env={env}", *tiny)
+        assert code == 0, err[-2000:]
+    result = xb.main([str(runs["breakout_native"]), str(runs["breakout"]), "--episodes", "3",
+                      "--out", str(tmp_path / "out")])
+    saved = json.loads((tmp_path / "out" / "cross_backend_eval.json").read_text())
+    assert saved["commit"] and saved["command"].startswith(
+        "bash .ci/venv python benchmarks/cross_backend_eval.py") and "--out" not in saved["command"]
+    native, gym = saved["records"]
+    assert (native["trained_on"], gym["trained_on"]) == ("ale_vector", "gymnasium")
+    evaluate = xb._script("recipes/evaluate.py").evaluate
+    for record in (native, gym):  # on its own frames: the plain evaluation's episodes
+        own = evaluate(record["checkpoint"], 3, "sample", 20_000, None)["returns"]
+        assert record["returns"][record["trained_on"]] == own
+        assert all(len(r) == 3 and all(0 <= x <= 864 for x in r)
+                   for r in record["returns"].values())
+    mean = statistics.fmean
+    n, g = native["returns"], gym["returns"]
+    assert result["frames_effect"]["ale_vector"]["native_minus_gymnasium_frames"] == (
+        pytest.approx(mean(n["ale_vector"]) - mean(n["gymnasium"]), abs=1e-12))
+    assert result["policy_effect"]["gymnasium"]["difference"] == pytest.approx(
+        mean(n["gymnasium"]) - mean(g["gymnasium"]), abs=1e-12)
+    assert result["means"]["gymnasium"]["ale_vector"] == pytest.approx(mean(g["ale_vector"]))
+    assert "| native (1) |" in (tmp_path / "out" / "cross_backend_eval.md").read_text()
