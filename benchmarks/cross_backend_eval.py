@@ -17,7 +17,9 @@ the sampled policy, ``--episodes`` episodes seeded ``--seed`` + i) separates the
   effect on the same policies;
 - per evaluation backend, the difference *native-trained − gymnasium-trained*
   (``kl_direction.compare``: bootstrap 95% interval, permutation p): the policies'
-  effect on the same frames.
+  effect on the same frames;
+- over every run, *own frames − the other backend's* (sign-flip p): whether a policy
+  does better on the frames it trained on, whichever they are (the interaction).
 
 A run's backend is its checkpoint's ``env.backend``. The runs must share the env id and
 the number of actions (one network fits both backends' 4096-vectors); anything else is
@@ -130,8 +132,14 @@ def analyse(records: list[dict]) -> dict:
         # compare(forward, reverse) gives reverse − forward: here native − gymnasium.
         policy_effect[evaluated_on] = (kl.compare(gym, native) if native and gym else
                                        {"difference": nan, "ci95": [nan, nan], "p_value": nan})
+    other = {"ale_vector": "gymnasium", "gymnasium": "ale_vector"}
+    home = [(means[r["dir"]][other[r["trained_on"]]], means[r["dir"]][r["trained_on"]])
+            for r in records]
+    home_advantage = {"own_minus_other_frames": mean([own - away for away, own in home]),
+                      **kl.compare_paired(home)}
     return {"runs": len(records), "means": table, "per_run_means": means,
-            "frames_effect": frames_effect, "policy_effect": policy_effect}
+            "frames_effect": frames_effect, "policy_effect": policy_effect,
+            "home_advantage": home_advantage}
 
 
 def to_markdown(result: dict) -> str:
@@ -157,6 +165,9 @@ def to_markdown(result: dict) -> str:
         c = result["policy_effect"][b]
         lines.append(f"| {label[b]} frames | {f(c['difference'])} | "
                      f"[{f(c['ci95'][0])}, {f(c['ci95'][1])}] | {c['p_value']:.3g} |")
+    home = result["home_advantage"]
+    lines += ["", f"Own frames − the other backend's, every run ({home['n_pairs']}): "
+              f"{f(home['own_minus_other_frames'])}, paired p {home['paired_p_value']:.3g}."]
     lines += ["", "| run | trained on | native frames | gymnasium frames |", "|---|---|---|---|"]
     for r in result["records"]:
         m = result["per_run_means"][r["dir"]]

@@ -86,4 +86,8 @@ def test_native_and_gymnasium_runs_are_scored_on_both_frames_and_compared(tmp_pa
     assert result["policy_effect"]["gymnasium"]["difference"] == pytest.approx(
         mean(n["gymnasium"]) - mean(g["gymnasium"]), abs=1e-12)
     assert result["means"]["gymnasium"]["ale_vector"] == pytest.approx(mean(g["ale_vector"]))
+    own_minus_other = [mean(n["ale_vector"]) - mean(n["gymnasium"]),
+                       mean(g["gymnasium"]) - mean(g["ale_vector"])]
+    assert result["home_advantage"]["own_minus_other_frames"] == pytest.approx(
+        mean(own_minus_other), abs=1e-12)
     assert "| native (1) |" in (tmp_path / "out" / "cross_backend_eval.md").read_text()
