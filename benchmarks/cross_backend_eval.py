@@ -21,8 +21,11 @@ the sampled policy, ``--episodes`` episodes seeded ``--seed`` + i) separates the
 - over every run, *own frames − the other backend's* (sign-flip p): whether a policy
   does better on the frames it trained on, whichever they are (the interaction).
 
-A run's backend is its checkpoint's ``env.backend``. The runs must share the env id and
-the number of actions (one network fits both backends' 4096-vectors); anything else is
+A run's backend is its checkpoint's ``env.backend``. The runs must share the env id
+(one network fits both backends' 4096-vectors). ``--pool-with FILE`` adds the runs an
+earlier cross_backend_eval.json scored (its records keep ``pooled_from``), so runs
+trained later join the analysis without being scored again; the file must have scored
+the same ``--episodes`` and ``--seed``, and no run may appear twice. Anything else is
 refused with one line before any episode runs. Writes cross_backend_eval.json (the
 commit, the command, every episode's return) and cross_backend_eval.md into --out.
 Reported, never asserted.
@@ -33,6 +36,7 @@ from __future__ import annotations
 import argparse
 import functools
 import importlib.util
+import json
 import statistics
 import sys
 from pathlib import Path
@@ -88,6 +92,29 @@ def plan(run_dirs: list[Path]) -> list[dict]:
     envs = sorted({r["env"] for r in records})
     if len(envs) > 1:
         raise ValueError(f"runs: one env id, got {envs}")
+    return records
+
+
+def pooled(paths: list[Path], current: list[dict], episodes: int, seed: int) -> list[dict]:
+    """The records of earlier cross_backend_eval.json files, each marked ``pooled_from``
+    (one pooled by that file keeps its first source); ``ValueError`` naming the file when
+    it scored other episodes or repeats a run already at hand."""
+    seen = {str(Path(r["dir"]).resolve()) for r in current}
+    records = []
+    for path in paths:
+        try:
+            result = json.loads(Path(path).read_text())
+        except (OSError, ValueError) as err:
+            raise ValueError(f"--pool-with: cannot read {str(path)!r} ({err})") from None
+        if (result.get("episodes"), result.get("seed")) != (episodes, seed):
+            raise ValueError(f"--pool-with: {path} scored {result.get('episodes')} episodes "
+                             f"seeded {result.get('seed')}, this run {episodes} seeded {seed}")
+        for record in result.get("records", []):
+            key = str(Path(record["dir"]).resolve())
+            if key in seen:
+                raise ValueError(f"--pool-with: {path} repeats the run {record['dir']}")
+            seen.add(key)
+            records.append({"pooled_from": str(path), **record})
     return records
 
 
@@ -183,12 +210,18 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--episodes", type=int, default=32)
     parser.add_argument("--seed", type=int, default=20_000)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--pool-with", type=Path, nargs="*", default=[],
+                        help="earlier cross_backend_eval.json files whose runs join these")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
     try:
         if args.episodes < 2:
             raise ValueError(f"--episodes: must be ≥ 2, got {args.episodes}")
         records = plan(args.runs)
+        earlier = pooled(args.pool_with, records, args.episodes, args.seed)
+        envs = sorted({r["env"] for r in records + earlier})
+        if len(envs) > 1:
+            raise ValueError(f"--pool-with: one env id, got {envs}")
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
@@ -196,7 +229,8 @@ def main(argv: list[str] | None = None) -> dict:
     score(records, args.episodes, args.seed)
     result = {"commit": git_commit(), "command": recorded_command(Path(__file__).name, argv),
               "env": records[0]["env"], "episodes": args.episodes, "seed": args.seed,
-              "records": records, **analyse(records)}
+              "pooled_with": [str(p) for p in args.pool_with],
+              "records": records + earlier, **analyse(records + earlier)}
     write_result(args.out, "cross_backend_eval", result, to_markdown(result))
     return result
 

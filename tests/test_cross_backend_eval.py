@@ -52,6 +52,30 @@ def test_a_run_given_twice_or_two_games_are_refused(tmp_path):
         xb.plan([a, b])
 
 
+def _earlier(path: Path, dirs: list[str], episodes: int = 32, seed: int = 20_000) -> Path:
+    records = [{"dir": d, "checkpoint": f"{d}/checkpoints/x.pt", "trained_on": "gymnasium",
+                "env": "ALE/Breakout-v5", "returns": {"ale_vector": [1.0, 2.0],
+                                                      "gymnasium": [3.0, 4.0]}} for d in dirs]
+    path.write_text(json.dumps({"episodes": episodes, "seed": seed, "records": records}))
+    return path
+
+
+def test_pooled_records_keep_their_source_and_must_be_new_and_alike(tmp_path):
+    first = _earlier(tmp_path / "first.json", [str(tmp_path / "g0")])
+    second = _earlier(tmp_path / "second.json", [str(tmp_path / "g1"), str(tmp_path / "g2")])
+    (a, b, c) = xb.pooled([first, second], [], 32, 20_000)
+    assert a["pooled_from"] == str(first) and b["pooled_from"] == c["pooled_from"] == str(second)
+    assert a["returns"]["gymnasium"] == [3.0, 4.0]
+    with pytest.raises(ValueError, match=r"scored 32 episodes seeded 20000, this run 64"):
+        xb.pooled([first], [], 64, 20_000)
+    with pytest.raises(ValueError, match=r"repeats the run .*g0"):
+        xb.pooled([first], [{"dir": str(tmp_path / "g0")}], 32, 20_000)
+    with pytest.raises(ValueError, match=r"repeats the run .*g0"):
+        xb.pooled([first, first], [], 32, 20_000)
+    with pytest.raises(ValueError, match=r"--pool-with: cannot read .*nope.json"):
+        xb.pooled([tmp_path / "nope.json"], [], 32, 20_000)
+
+
 @pytest.mark.slow
 def test_native_and_gymnasium_runs_are_scored_on_both_frames_and_compared(tmp_path):
     """Two tiny Breakout runs, one per backend: each policy's episodes on its own backend
@@ -91,3 +115,12 @@ def test_native_and_gymnasium_runs_are_scored_on_both_frames_and_compared(tmp_pa
     assert result["home_advantage"]["own_minus_other_frames"] == pytest.approx(
         mean(own_minus_other), abs=1e-12)
     assert "| native (1) |" in (tmp_path / "out" / "cross_backend_eval.md").read_text()
+    # scored one at a time and pooled: the same records and the same analysis
+    xb.main([str(runs["breakout_native"]), "--episodes", "3", "--out", str(tmp_path / "a")])
+    later = xb.main([str(runs["breakout"]), "--episodes", "3", "--out", str(tmp_path / "b"),
+                     "--pool-with", str(tmp_path / "a" / "cross_backend_eval.json")])
+    assert later["records"][1].pop("pooled_from") == str(tmp_path / "a" / "cross_backend_eval.json")
+    assert sorted(later["records"], key=lambda r: r["dir"]) == sorted(
+        result["records"], key=lambda r: r["dir"])
+    for key in ("means", "frames_effect", "policy_effect", "home_advantage"):
+        assert json.dumps(later[key], sort_keys=True) == json.dumps(result[key], sort_keys=True)
