@@ -12,9 +12,9 @@ emulators' transitions are the same; the 64×64 resize kernel is not, docs/trpo.
 11). Scoring every policy on both (``recipes/evaluate.py --override env.backend=...``:
 the sampled policy, ``--episodes`` episodes seeded ``--seed`` + i) separates the two:
 
-- per training backend, the paired difference *native frames − gymnasium frames* over
-  its runs (mean, and ``kl_direction.compare_paired``'s sign-flip p-value): the frames'
-  effect on the same policies;
+- per training backend and over every run, the paired difference *native frames −
+  gymnasium frames* (mean, and ``kl_direction.compare_paired``'s sign-flip p-value):
+  the frames' effect on the same policies;
 - per evaluation backend, the difference *native-trained − gymnasium-trained*
   (``kl_direction.compare``: bootstrap 95% interval, permutation p): the policies'
   effect on the same frames;
@@ -147,7 +147,7 @@ def analyse(records: list[dict]) -> dict:
     table = {t: {b: mean([means[r["dir"]][b] for r in runs]) for b in BACKENDS}
              for t, runs in groups.items()}
     frames_effect = {}
-    for trained_on, runs in groups.items():
+    for trained_on, runs in {**groups, "all": records}.items():
         pairs = [(means[r["dir"]]["gymnasium"], means[r["dir"]]["ale_vector"]) for r in runs]
         frames_effect[trained_on] = {
             "native_minus_gymnasium_frames": mean([n - g for g, n in pairs]),
@@ -180,10 +180,12 @@ def to_markdown(result: dict) -> str:
              f"{result['seed']} + i; commit {result['commit']}.", "",
              "| trained on (runs) | native frames | gymnasium frames | native − gymnasium "
              "frames | paired p |", "|---|---|---|---|---|"]
-    for t in BACKENDS:
+    overall = {b: mean([m[b] for m in result["per_run_means"].values()]) for b in BACKENDS}
+    for t, means, runs in [*((t, table[t], n[t]) for t in BACKENDS),
+                           ("all", overall, len(result["records"]))]:
         effect = result["frames_effect"][t]
-        lines.append(f"| {label[t]} ({n[t]}) | {table[t]['ale_vector']:.2f} | "
-                     f"{table[t]['gymnasium']:.2f} | "
+        lines.append(f"| {label.get(t, 'either')} ({runs}) | {means['ale_vector']:.2f} | "
+                     f"{means['gymnasium']:.2f} | "
                      f"{f(effect['native_minus_gymnasium_frames'])} | "
                      f"{effect['paired_p_value']:.3g} |")
     lines += ["", "| evaluated on | native-trained − gymnasium-trained | 95% interval | p |",

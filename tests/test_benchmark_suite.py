@@ -399,6 +399,22 @@ def test_random_play_counts_whole_episodes_across_rollout_chunks():
     assert 12 < sum(returns) / len(returns) < 35  # random play averages about 22
 
 
+def test_random_play_runs_on_the_native_backend_and_refuses_it_off_ale(tmp_path):
+    """--backend ale_vector plays Breakout on ale-py's C++ vector env; a non-ALE id is
+    refused with make_env's one line, before any file is written."""
+    random_play = _load("benchmark_random_play", "random_play.py")
+    returns = random_play.random_returns("ALE/Breakout-v5", 4, seed=0, copies=4,
+                                         backend="ale_vector")
+    assert len(returns) == 4 and all(r >= 0 and r == int(r) for r in returns)
+    out = tmp_path / "random.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "random_play.py"), "--env",
+                           "CartPole-v1", "--backend", "ale_vector", "--out", str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and not out.exists()
+    assert proc.stderr.strip().splitlines()[-1] == (
+        "error: env.backend=ale_vector serves ALE ids (ALE/...), got 'CartPole-v1'")
+
+
 def test_the_commit_stamp_is_dirty_when_code_git_does_not_track_would_run(tmp_path,
                                                                         monkeypatch):
     git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(tmp_path)]

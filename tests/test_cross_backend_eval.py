@@ -107,6 +107,9 @@ def test_native_and_gymnasium_runs_are_scored_on_both_frames_and_compared(tmp_pa
     n, g = native["returns"], gym["returns"]
     assert result["frames_effect"]["ale_vector"]["native_minus_gymnasium_frames"] == (
         pytest.approx(mean(n["ale_vector"]) - mean(n["gymnasium"]), abs=1e-12))
+    assert result["frames_effect"]["all"]["native_minus_gymnasium_frames"] == pytest.approx(
+        mean([mean(r["ale_vector"]) - mean(r["gymnasium"]) for r in (n, g)]), abs=1e-12)
+    assert result["frames_effect"]["all"]["n_pairs"] == 2
     assert result["policy_effect"]["gymnasium"]["difference"] == pytest.approx(
         mean(n["gymnasium"]) - mean(g["gymnasium"]), abs=1e-12)
     assert result["means"]["gymnasium"]["ale_vector"] == pytest.approx(mean(g["ale_vector"]))
@@ -114,7 +117,8 @@ def test_native_and_gymnasium_runs_are_scored_on_both_frames_and_compared(tmp_pa
                        mean(g["gymnasium"]) - mean(g["ale_vector"])]
     assert result["home_advantage"]["own_minus_other_frames"] == pytest.approx(
         mean(own_minus_other), abs=1e-12)
-    assert "| native (1) |" in (tmp_path / "out" / "cross_backend_eval.md").read_text()
+    table = (tmp_path / "out" / "cross_backend_eval.md").read_text()
+    assert "| native (1) |" in table and "| either (2) |" in table
     # scored one at a time and pooled: the same records and the same analysis
     xb.main([str(runs["breakout_native"]), "--episodes", "3", "--out", str(tmp_path / "a")])
     later = xb.main([str(runs["breakout"]), "--episodes", "3", "--out", str(tmp_path / "b"),
