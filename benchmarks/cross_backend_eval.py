@@ -25,8 +25,9 @@ A run's backend is its checkpoint's ``env.backend``. The runs must share the env
 (one network fits both backends' 4096-vectors). ``--pool-with FILE`` adds the runs an
 earlier cross_backend_eval.json scored (its records keep ``pooled_from``), so runs
 trained later join the analysis without being scored again; the file must have scored
-the same ``--episodes`` and ``--seed``, and no run may appear twice. Anything else is
-refused with one line before any episode runs. Writes cross_backend_eval.json (the
+the same ``--episodes`` and ``--seed``, and no run may appear twice; with no run
+folders, the pooled runs are analysed again at this commit. Anything else is refused
+with one line before any episode runs. Writes cross_backend_eval.json (the
 commit, the command, every episode's return) and cross_backend_eval.md into --out.
 Reported, never asserted.
 """
@@ -208,7 +209,8 @@ def to_markdown(result: dict) -> str:
 def main(argv: list[str] | None = None) -> dict:
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", nargs="+", type=Path, help="training run folders")
+    parser.add_argument("runs", nargs="*", type=Path,
+                        help="training run folders (none: analyse --pool-with's runs again)")
     parser.add_argument("--episodes", type=int, default=32)
     parser.add_argument("--seed", type=int, default=20_000)
     parser.add_argument("--threads", type=int, default=1)
@@ -219,6 +221,8 @@ def main(argv: list[str] | None = None) -> dict:
     try:
         if args.episodes < 2:
             raise ValueError(f"--episodes: must be ≥ 2, got {args.episodes}")
+        if not args.runs and not args.pool_with:
+            raise ValueError("runs: give run folders, or --pool-with files to analyse again")
         records = plan(args.runs)
         earlier = pooled(args.pool_with, records, args.episodes, args.seed)
         envs = sorted({r["env"] for r in records + earlier})
@@ -230,7 +234,8 @@ def main(argv: list[str] | None = None) -> dict:
     torch.set_num_threads(args.threads)
     score(records, args.episodes, args.seed)
     result = {"commit": git_commit(), "command": recorded_command(Path(__file__).name, argv),
-              "env": records[0]["env"], "episodes": args.episodes, "seed": args.seed,
+              "env": (records + earlier)[0]["env"], "episodes": args.episodes,
+              "seed": args.seed,
               "pooled_with": [str(p) for p in args.pool_with],
               "records": records + earlier, **analyse(records + earlier)}
     write_result(args.out, "cross_backend_eval", result, to_markdown(result))

@@ -43,6 +43,14 @@ def test_runs_it_cannot_score_are_refused_with_one_line_before_any_episode(
     assert line.startswith("error: ") and line.endswith(message)
 
 
+def test_neither_runs_nor_pooled_files_is_refused(tmp_path, capsys):
+    with pytest.raises(SystemExit) as stop:
+        xb.main(["--out", str(tmp_path / "out")])
+    assert stop.value.code == 2 and not (tmp_path / "out").exists()
+    assert capsys.readouterr().err.strip() == (
+        "error: runs: give run folders, or --pool-with files to analyse again")
+
+
 def test_a_run_given_twice_or_two_games_are_refused(tmp_path):
     a = _fake_run(tmp_path / "a", {"id": "ALE/Breakout-v5", "backend": "ale_vector"})
     b = _fake_run(tmp_path / "b", {"id": "ALE/Pong-v5", "backend": "gymnasium"})
@@ -126,5 +134,8 @@ def test_native_and_gymnasium_runs_are_scored_on_both_frames_and_compared(tmp_pa
     assert later["records"][1].pop("pooled_from") == str(tmp_path / "a" / "cross_backend_eval.json")
     assert sorted(later["records"], key=lambda r: r["dir"]) == sorted(
         result["records"], key=lambda r: r["dir"])
+    again = xb.main(["--episodes", "3", "--out", str(tmp_path / "c"),  # no runs: analysed again
+                     "--pool-with", str(tmp_path / "out" / "cross_backend_eval.json")])
     for key in ("means", "frames_effect", "policy_effect", "home_advantage"):
         assert json.dumps(later[key], sort_keys=True) == json.dumps(result[key], sort_keys=True)
+        assert json.dumps(again[key], sort_keys=True) == json.dumps(result[key], sort_keys=True)
