@@ -111,6 +111,12 @@ def pooled(paths: list[Path], current: list[dict], episodes: int, seed: int) -> 
             raise ValueError(f"--pool-with: {path} scored {result.get('episodes')} episodes "
                              f"seeded {result.get('seed')}, this run {episodes} seeded {seed}")
         for record in result.get("records", []):
+            returns = record.get("returns") if isinstance(record, dict) else None
+            if (not isinstance(returns, dict) or record.get("trained_on") not in BACKENDS
+                    or "dir" not in record or "env" not in record
+                    or any(len(returns.get(b) or []) != episodes for b in BACKENDS)):
+                raise ValueError(f"--pool-with: {path} holds a record without a dir, env, "
+                                 f"trained_on and {episodes} returns on each backend")
             key = str(Path(record["dir"]).resolve())
             if key in seen:
                 raise ValueError(f"--pool-with: {path} repeats the run {record['dir']}")
@@ -158,8 +164,10 @@ def analyse(records: list[dict]) -> dict:
         native = [means[r["dir"]][evaluated_on] for r in groups["ale_vector"]]
         gym = [means[r["dir"]][evaluated_on] for r in groups["gymnasium"]]
         # compare(forward, reverse) gives reverse − forward: here native − gymnasium.
-        policy_effect[evaluated_on] = (kl.compare(gym, native) if native and gym else
-                                       {"difference": nan, "ci95": [nan, nan], "p_value": nan})
+        policy_effect[evaluated_on] = (
+            kl.compare(gym, native) if native and gym else
+            {"difference": nan, "n_reverse": len(native), "n_forward": len(gym),
+             "ci95": [nan, nan], "p_value": nan})
     other = {"ale_vector": "gymnasium", "gymnasium": "ale_vector"}
     home = [(means[r["dir"]][other[r["trained_on"]]], means[r["dir"]][r["trained_on"]])
             for r in records]
@@ -174,6 +182,9 @@ def to_markdown(result: dict) -> str:
     def f(x: float) -> str:
         return "—" if x != x else f"{x:+.2f}"
 
+    def g(x: float) -> str:
+        return "—" if x != x else f"{x:.2f}"
+
     table, label = result["means"], {"ale_vector": "native", "gymnasium": "gymnasium"}
     n = {t: sum(1 for r in result["records"] if r["trained_on"] == t) for t in BACKENDS}
     lines = [f"# {result['env']}: final sampled policies on both backends' frames",
@@ -185,8 +196,8 @@ def to_markdown(result: dict) -> str:
     for t, means, runs in [*((t, table[t], n[t]) for t in BACKENDS),
                            ("all", overall, len(result["records"]))]:
         effect = result["frames_effect"][t]
-        lines.append(f"| {label.get(t, 'either')} ({runs}) | {means['ale_vector']:.2f} | "
-                     f"{means['gymnasium']:.2f} | "
+        lines.append(f"| {label.get(t, 'either')} ({runs}) | {g(means['ale_vector'])} | "
+                     f"{g(means['gymnasium'])} | "
                      f"{f(effect['native_minus_gymnasium_frames'])} | "
                      f"{effect['paired_p_value']:.3g} |")
     lines += ["", "| evaluated on | native-trained − gymnasium-trained | 95% interval | p |",
@@ -214,8 +225,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--episodes", type=int, default=32)
     parser.add_argument("--seed", type=int, default=20_000)
     parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--pool-with", type=Path, nargs="*", default=[],
-                        help="earlier cross_backend_eval.json files whose runs join these")
+    parser.add_argument("--pool-with", type=Path, action="append", default=[],
+                        metavar="FILE", help="an earlier cross_backend_eval.json whose runs "
+                        "join these (repeatable)")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
     try:
@@ -225,6 +237,8 @@ def main(argv: list[str] | None = None) -> dict:
             raise ValueError("runs: give run folders, or --pool-with files to analyse again")
         records = plan(args.runs)
         earlier = pooled(args.pool_with, records, args.episodes, args.seed)
+        if not records + earlier:
+            raise ValueError("--pool-with: the files hold no runs to analyse")
         envs = sorted({r["env"] for r in records + earlier})
         if len(envs) > 1:
             raise ValueError(f"--pool-with: one env id, got {envs}")

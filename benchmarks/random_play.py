@@ -79,7 +79,9 @@ def main() -> None:
               "date": str(date.today()), "commit": git_commit(),
               "command": " ".join(["bash .ci/venv python benchmarks/random_play.py",
                                    f"--env {args.env} --episodes {args.episodes}",
-                                   f"--seed {args.seed}", *backend])}
+                                   f"--seed {args.seed}", *backend,
+                                   *([f"--out {args.out}"] if args.out and
+                                     not args.out.is_absolute() else [])])}
     name = args.env.replace("/", "_") + "".join(f"_{args.backend}" for _ in backend)
     out = args.out or HERE / "results" / f"random_play_{name}.json"
     out.write_text(json.dumps(result, indent=1) + "\n")

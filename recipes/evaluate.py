@@ -60,10 +60,10 @@ def parse_overrides(overrides: list[str]) -> dict[str, object]:
     for override in overrides:
         key, sep, value = override.partition("=")
         name = key.removeprefix("env.")
-        if not sep or not key.startswith("env.") or name not in OVERRIDABLE:
+        if not sep or not value or not key.startswith("env.") or name not in OVERRIDABLE:
             raise ConfigError(f"--override: env.KEY=VALUE with KEY one of {list(OVERRIDABLE)}, "
                               f"got {override!r}")
-        parsed[name] = OmegaConf.create({"v": value}).v if value else value
+        parsed[name] = OmegaConf.from_dotlist([f"value={value}"]).value  # YAML, as Hydra
     return parsed
 
 

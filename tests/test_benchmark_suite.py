@@ -411,7 +411,7 @@ def test_random_play_runs_on_the_native_backend_and_refuses_it_off_ale(tmp_path)
                            "CartPole-v1", "--backend", "ale_vector", "--out", str(out)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and not out.exists()
-    assert proc.stderr.strip().splitlines()[-1] == (
+    assert proc.stderr.strip() == (
         "error: env.backend=ale_vector serves ALE ids (ALE/...), got 'CartPole-v1'")
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import statistics
 import sys
 from pathlib import Path
@@ -60,10 +61,12 @@ def test_a_run_given_twice_or_two_games_are_refused(tmp_path):
         xb.plan([a, b])
 
 
-def _earlier(path: Path, dirs: list[str], episodes: int = 32, seed: int = 20_000) -> Path:
+def _earlier(path: Path, dirs: list[str], episodes: int = 2, seed: int = 20_000,
+             **extra) -> Path:
     records = [{"dir": d, "checkpoint": f"{d}/checkpoints/x.pt", "trained_on": "gymnasium",
                 "env": "ALE/Breakout-v5", "returns": {"ale_vector": [1.0, 2.0],
-                                                      "gymnasium": [3.0, 4.0]}} for d in dirs]
+                                                      "gymnasium": [3.0, 4.0]}, **extra}
+               for d in dirs]
     path.write_text(json.dumps({"episodes": episodes, "seed": seed, "records": records}))
     return path
 
@@ -71,17 +74,57 @@ def _earlier(path: Path, dirs: list[str], episodes: int = 32, seed: int = 20_000
 def test_pooled_records_keep_their_source_and_must_be_new_and_alike(tmp_path):
     first = _earlier(tmp_path / "first.json", [str(tmp_path / "g0")])
     second = _earlier(tmp_path / "second.json", [str(tmp_path / "g1"), str(tmp_path / "g2")])
-    (a, b, c) = xb.pooled([first, second], [], 32, 20_000)
+    (a, b, c) = xb.pooled([first, second], [], 2, 20_000)
     assert a["pooled_from"] == str(first) and b["pooled_from"] == c["pooled_from"] == str(second)
     assert a["returns"]["gymnasium"] == [3.0, 4.0]
-    with pytest.raises(ValueError, match=r"scored 32 episodes seeded 20000, this run 64"):
+    third = _earlier(tmp_path / "third.json", [str(tmp_path / "g3")], pooled_from="older.json")
+    (d,) = xb.pooled([third], [], 2, 20_000)
+    assert d["pooled_from"] == "older.json"  # a record pooled before keeps its first source
+    with pytest.raises(ValueError, match=r"scored 2 episodes seeded 20000, this run 64"):
         xb.pooled([first], [], 64, 20_000)
     with pytest.raises(ValueError, match=r"repeats the run .*g0"):
-        xb.pooled([first], [{"dir": str(tmp_path / "g0")}], 32, 20_000)
+        xb.pooled([first], [{"dir": str(tmp_path / "g0")}], 2, 20_000)
     with pytest.raises(ValueError, match=r"repeats the run .*g0"):
-        xb.pooled([first, first], [], 32, 20_000)
+        xb.pooled([first, first], [], 2, 20_000)
     with pytest.raises(ValueError, match=r"--pool-with: cannot read .*nope.json"):
-        xb.pooled([tmp_path / "nope.json"], [], 32, 20_000)
+        xb.pooled([tmp_path / "nope.json"], [], 2, 20_000)
+
+
+def test_the_analysis_signs_on_records_with_known_returns():
+    """Native frames add 1 to every policy, native-trained policies 2 more on either
+    frames: the frames' effect is +1, the policies' +2, and own − other frames is
+    +1 for a native-trained run and −1 for a gymnasium-trained one."""
+    def record(name, trained_on, native, gym):
+        return {"dir": name, "trained_on": trained_on,
+                "returns": {"ale_vector": [native, native], "gymnasium": [gym, gym]}}
+    records = [record("n0", "ale_vector", 4.0, 3.0), record("n1", "ale_vector", 6.0, 5.0),
+               record("g0", "gymnasium", 2.0, 1.0), record("g1", "gymnasium", 4.0, 3.0)]
+    result = xb.analyse(records)
+    for group in ("ale_vector", "gymnasium", "all"):
+        assert result["frames_effect"][group]["native_minus_gymnasium_frames"] == 1.0
+    for frames in ("ale_vector", "gymnasium"):
+        assert result["policy_effect"][frames]["difference"] == 2.0
+    assert result["home_advantage"]["own_minus_other_frames"] == 0.0
+    assert result["means"] == {"ale_vector": {"ale_vector": 5.0, "gymnasium": 4.0},
+                               "gymnasium": {"ale_vector": 3.0, "gymnasium": 2.0}}
+    native_only = xb.analyse(records[:2])  # an empty group: its cells are NaN, not errors
+    assert math.isnan(native_only["policy_effect"]["ale_vector"]["difference"])
+    assert math.isnan(native_only["means"]["gymnasium"]["ale_vector"])
+
+
+def test_a_pooled_record_without_returns_on_both_backends_is_refused(tmp_path):
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps({"episodes": 2, "seed": 0, "records": [
+        {"dir": "a", "env": "ALE/Breakout-v5", "trained_on": "gymnasium",
+         "returns": {"ale_vector": [1.0, 2.0]}}]}))
+    with pytest.raises(ValueError, match=r"holds a record without a dir, env, trained_on "
+                                         r"and 2 returns on each backend"):
+        xb.pooled([path], [], 2, 0)
+    path.write_text(json.dumps({"episodes": 2, "seed": 0, "records": []}))
+    with pytest.raises(SystemExit):
+        xb.main(["--episodes", "2", "--seed", "0", "--pool-with", str(path),
+                 "--out", str(tmp_path / "out")])
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.slow

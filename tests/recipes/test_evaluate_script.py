@@ -90,13 +90,37 @@ def test_bad_arguments_stop_with_one_line(cartpole_run, args, message):
      "'grayscale', 'normalize', 'emulator_threads', 'physics'], got 'env.backend'"),
     ("env.backend=ale_vector",  # make_env's own refusal, as one line
      "error: env.backend=ale_vector serves ALE ids (ALE/...), got 'CartPole-v1'"),
+    ("env.backend=", "error: --override: env.KEY=VALUE with KEY one of ['backend', "
+     "'grayscale', 'normalize', 'emulator_threads', 'physics'], got 'env.backend='"),
     ("env.backend=emulator", "error: env.backend must be one of ['gymnasium', 'ale_vector'], "
      "got 'emulator'"),
 ])
 def test_a_bad_override_stops_with_one_line_naming_it(cartpole_run, override, message):
     proc = evaluate(str(cartpole_run / "checkpoints"), "--override", override)
     assert proc.returncode == 2 and proc.stdout == ""
-    assert proc.stderr.strip().splitlines()[-1] == message
+    assert proc.stderr.strip() == message
+
+
+def test_override_values_are_read_as_yaml():
+    assert evaluate_script.parse_overrides([
+        "env.backend=ale_vector", "env.emulator_threads=1", "env.physics=null"]) == {
+        "backend": "ale_vector", "emulator_threads": 1, "physics": None}
+
+
+def test_the_overrides_reach_the_env_the_policy_is_scored_on(cartpole_run, monkeypatch):
+    """make_env gets the overridden settings, the others as the run trained them."""
+    seen = {}
+
+    def make_env(env_id, num_envs, **options):
+        seen.update(options, env_id=env_id)
+        raise RuntimeError("built")
+
+    monkeypatch.setattr(evaluate_script, "make_env", make_env)
+    with pytest.raises(RuntimeError, match="built"):
+        evaluate_script.evaluate(str(cartpole_run / "checkpoints"), 2, None, 0, None,
+                                 ["env.backend=ale_vector", "env.normalize=bounds"])
+    assert seen["env_id"] == "CartPole-v1"
+    assert seen["backend"] == "ale_vector" and seen["normalize"] == "bounds"
 
 
 def test_an_override_to_the_trained_value_changes_nothing_and_is_recorded(cartpole_run):
