@@ -21,6 +21,10 @@ the sampled policy, ``--episodes`` episodes seeded ``--seed`` + i) separates the
 - over every run, *own frames − the other backend's* (sign-flip p): whether a policy
   does better on the frames it trained on, whichever they are (the interaction).
 
+``--repeat-action-probability 0`` scores without sticky actions, where the two
+backends' emulators step alike bit for bit, so only the frames differ (with v5's 0.25
+their sticky-action draws differ too).
+
 A run's backend is its checkpoint's ``env.backend``. The runs must share the env id
 (one network fits both backends' 4096-vectors). ``--pool-with FILE`` adds the runs an
 earlier cross_backend_eval.json scored (its records keep ``pooled_from``), so runs
@@ -96,10 +100,11 @@ def plan(run_dirs: list[Path]) -> list[dict]:
     return records
 
 
-def pooled(paths: list[Path], current: list[dict], episodes: int, seed: int) -> list[dict]:
+def pooled(paths: list[Path], current: list[dict], episodes: int, seed: int,
+           sticky: float | None = None) -> list[dict]:
     """The records of earlier cross_backend_eval.json files, each marked ``pooled_from``
     (one pooled by that file keeps its first source); ``ValueError`` naming the file when
-    it scored other episodes or repeats a run already at hand."""
+    it scored other episodes or sticky actions, or repeats a run already at hand."""
     seen = {str(Path(r["dir"]).resolve()) for r in current}
     records = []
     for path in paths:
@@ -110,6 +115,9 @@ def pooled(paths: list[Path], current: list[dict], episodes: int, seed: int) -> 
         if (result.get("episodes"), result.get("seed")) != (episodes, seed):
             raise ValueError(f"--pool-with: {path} scored {result.get('episodes')} episodes "
                              f"seeded {result.get('seed')}, this run {episodes} seeded {seed}")
+        if result.get("repeat_action_probability") != sticky:
+            raise ValueError(f"--pool-with: {path} scored with repeat_action_probability "
+                             f"{result.get('repeat_action_probability')}, this run {sticky}")
         for record in result.get("records", []):
             returns = record.get("returns") if isinstance(record, dict) else None
             if (not isinstance(returns, dict) or record.get("trained_on") not in BACKENDS
@@ -125,14 +133,16 @@ def pooled(paths: list[Path], current: list[dict], episodes: int, seed: int) -> 
     return records
 
 
-def score(records: list[dict], episodes: int, seed: int) -> None:
-    """Fill each record's ``returns[backend]``: its sampled policy on both backends."""
+def score(records: list[dict], episodes: int, seed: int, sticky: float | None = None) -> None:
+    """Fill each record's ``returns[backend]``: its sampled policy on both backends
+    (``sticky``: their sticky-action probability, None: the run's own)."""
     evaluate = _script("recipes/evaluate.py").evaluate
+    extra = [] if sticky is None else [f"env.repeat_action_probability={sticky}"]
     for record in records:
         record["returns"] = {}
         for backend in BACKENDS:
             result = evaluate(record["checkpoint"], episodes, "sample", seed, None,
-                              [f"env.backend={backend}"])
+                              [f"env.backend={backend}", *extra])
             record["frames"] = result["frames"]
             record["returns"][backend] = result["returns"]
             print(f"{record['dir']} (trained on {record['trained_on']}) on {backend}: "
@@ -189,7 +199,10 @@ def to_markdown(result: dict) -> str:
     n = {t: sum(1 for r in result["records"] if r["trained_on"] == t) for t in BACKENDS}
     lines = [f"# {result['env']}: final sampled policies on both backends' frames",
              "", f"{result['episodes']} episodes per policy and backend, seeded "
-             f"{result['seed']} + i; commit {result['commit']}.", "",
+             f"{result['seed']} + i"
+             + ("" if result.get("repeat_action_probability") is None else
+                f", sticky actions {result['repeat_action_probability']}")
+             + f"; commit {result['commit']}.", "",
              "| trained on (runs) | native frames | gymnasium frames | native − gymnasium "
              "frames | paired p |", "|---|---|---|---|---|"]
     overall = {b: mean([m[b] for m in result["per_run_means"].values()]) for b in BACKENDS}
@@ -228,15 +241,21 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--pool-with", type=Path, action="append", default=[],
                         metavar="FILE", help="an earlier cross_backend_eval.json whose runs "
                         "join these (repeatable)")
+    parser.add_argument("--repeat-action-probability", type=float, default=None,
+                        metavar="P", help="sticky actions on both backends (default: the "
+                        "runs' own, v5's 0.25); 0 makes the emulators' dynamics the same")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
+    sticky = args.repeat_action_probability
     try:
         if args.episodes < 2:
             raise ValueError(f"--episodes: must be ≥ 2, got {args.episodes}")
+        if sticky is not None and not 0 <= sticky <= 1:
+            raise ValueError(f"--repeat-action-probability: must be in [0, 1], got {sticky}")
         if not args.runs and not args.pool_with:
             raise ValueError("runs: give run folders, or --pool-with files to analyse again")
         records = plan(args.runs)
-        earlier = pooled(args.pool_with, records, args.episodes, args.seed)
+        earlier = pooled(args.pool_with, records, args.episodes, args.seed, sticky)
         if not records + earlier:
             raise ValueError("--pool-with: the files hold no runs to analyse")
         envs = sorted({r["env"] for r in records + earlier})
@@ -246,10 +265,10 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
     torch.set_num_threads(args.threads)
-    score(records, args.episodes, args.seed)
+    score(records, args.episodes, args.seed, sticky)
     result = {"commit": git_commit(), "command": recorded_command(Path(__file__).name, argv),
               "env": (records + earlier)[0]["env"], "episodes": args.episodes,
-              "seed": args.seed,
+              "seed": args.seed, "repeat_action_probability": sticky,
               "pooled_with": [str(p) for p in args.pool_with],
               "records": records + earlier, **analyse(records + earlier)}
     write_result(args.out, "cross_backend_eval", result, to_markdown(result))

@@ -15,10 +15,12 @@ the training evaluation of run seed s uses 10000 + episodes·s onward, ``evaluat
 so for seeds below 1,000 these are other episodes).
 
 ``--override env.KEY=VALUE`` (repeatable) changes one of the settings that build the
-evaluation env's observations (``env.backend``, ``env.grayscale``, ``env.normalize``,
-``env.emulator_threads``, ``env.physics``) before the env is built, so a policy trained
-on one Atari backend's frames is scored on the other's (the network is the same: both
-give 4096-vectors and the minimal action set). The output then records ``overrides``.
+evaluation env (``env.backend``, ``env.grayscale``, ``env.normalize``,
+``env.emulator_threads``, ``env.physics``, and on ALE ids
+``env.repeat_action_probability``, v5's 0.25 sticky actions) before the env is built, so
+a policy trained on one Atari backend's frames is scored on the other's (the network is
+the same: both give 4096-vectors and the minimal action set), or without sticky actions.
+The output then records ``overrides``.
 
     python recipes/evaluate.py RUN/checkpoints --episodes 32 --policy sample \
         --override env.backend=gymnasium
@@ -34,7 +36,7 @@ import sys
 import torch
 from omegaconf import OmegaConf
 
-from torchrl_mirror.envs import is_finite, make_env, parse_finite_id
+from torchrl_mirror.envs import is_atari, is_finite, make_env, parse_finite_id
 from torchrl_mirror.training import (
     EVAL_POLICIES,
     ConfigError,
@@ -45,7 +47,8 @@ from torchrl_mirror.training import (
     load_checkpoint,
 )
 
-OVERRIDABLE = ("backend", "grayscale", "normalize", "emulator_threads", "physics")
+OVERRIDABLE = ("backend", "grayscale", "normalize", "emulator_threads", "physics",
+               "repeat_action_probability")
 
 
 def parse_overrides(overrides: list[str]) -> dict[str, object]:
@@ -77,8 +80,20 @@ def evaluate(path: str, episodes: int, policy: str | None, seed: int,
     if changes and is_finite(cfg.env.id):
         raise ConfigError(f"--override: {cfg.env.id} is an exact finite MDP: it has no "
                           "env settings to change")
+    sticky = changes.pop("repeat_action_probability", None)
+    if sticky is not None:
+        if isinstance(sticky, bool) or not isinstance(sticky, int | float) or not 0 <= sticky <= 1:
+            raise ConfigError(f"--override: env.repeat_action_probability must be in [0, 1], "
+                              f"got {sticky!r}")
+        if not is_atari(cfg.env.id):
+            raise ConfigError(f"--override: env.repeat_action_probability is for ALE ids, "
+                              f"got {cfg.env.id}")
     for name, value in changes.items():
         cfg.env[name] = value
+    options = env_options(cfg)
+    if sticky is not None:
+        options["repeat_action_probability"] = float(sticky)
+        changes["repeat_action_probability"] = float(sticky)
     policy = policy or cfg.eval.policy
     if policy not in EVAL_POLICIES:
         raise ConfigError(f"--policy: one of {sorted(EVAL_POLICIES)}, got {policy!r}")
@@ -86,7 +101,7 @@ def evaluate(path: str, episodes: int, policy: str | None, seed: int,
         raise ConfigError(f"--episodes: must be ≥ 1, got {episodes}")
     try:
         env = make_env(cfg.env.id, 1 if is_finite(cfg.env.id) else episodes, seed=seed,
-                       **env_options(cfg))
+                       **options)
     except ValueError as err:  # a setting make_env refuses, named in its message
         raise ConfigError(str(err)) from None
     actor = configured_actor(cfg, env.observation_spec["observation"].shape[-1],

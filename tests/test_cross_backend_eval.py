@@ -112,6 +112,34 @@ def test_the_analysis_signs_on_records_with_known_returns():
     assert math.isnan(native_only["means"]["gymnasium"]["ale_vector"])
 
 
+def test_each_policy_is_scored_on_both_backends_with_the_sticky_actions_asked(monkeypatch):
+    calls = []
+
+    def evaluate(checkpoint, episodes, policy, seed, max_steps, overrides):
+        calls.append((checkpoint, episodes, policy, seed, overrides))
+        return {"frames": 7, "returns": [1.0, 2.0], "mean": 1.5, "stderr": 0.5}
+
+    monkeypatch.setattr(xb._script("recipes/evaluate.py"), "evaluate", evaluate)
+    records = [{"dir": "r", "checkpoint": "r/x.pt", "trained_on": "gymnasium"}]
+    xb.score(records, 2, 5, sticky=0.0)
+    assert calls == [("r/x.pt", 2, "sample", 5, ["env.backend=ale_vector",
+                                                   "env.repeat_action_probability=0.0"]),
+                     ("r/x.pt", 2, "sample", 5, ["env.backend=gymnasium",
+                                                   "env.repeat_action_probability=0.0"])]
+    assert records[0]["returns"] == {"ale_vector": [1.0, 2.0], "gymnasium": [1.0, 2.0]}
+    calls.clear()
+    xb.score(records, 2, 5)  # the runs' own sticky actions
+    assert [c[-1] for c in calls] == [["env.backend=ale_vector"], ["env.backend=gymnasium"]]
+
+
+def test_pooled_files_must_have_scored_the_same_sticky_actions(tmp_path):
+    old = _earlier(tmp_path / "old.json", ["a"])  # no key: the runs' own sticky actions
+    assert len(xb.pooled([old], [], 2, 20_000, None)) == 1
+    with pytest.raises(ValueError, match=r"scored with repeat_action_probability None, "
+                                         r"this run 0.0"):
+        xb.pooled([old], [], 2, 20_000, 0.0)
+
+
 def test_a_pooled_record_without_returns_on_both_backends_is_refused(tmp_path):
     path = tmp_path / "old.json"
     path.write_text(json.dumps({"episodes": 2, "seed": 0, "records": [
@@ -170,6 +198,22 @@ def test_native_and_gymnasium_runs_are_scored_on_both_frames_and_compared(tmp_pa
         mean(own_minus_other), abs=1e-12)
     table = (tmp_path / "out" / "cross_backend_eval.md").read_text()
     assert "| native (1) |" in table and "| either (2) |" in table
+    seen = []  # evaluate.py hands the sticky-action override to make_env, as a float
+
+    def make_env(env_id, num_envs, **options):
+        seen.append(options)
+        raise RuntimeError("built")
+
+    module = xb._script("recipes/evaluate.py")
+    real = module.make_env
+    module.make_env = make_env
+    try:
+        with pytest.raises(RuntimeError, match="built"):
+            module.evaluate(native["checkpoint"], 2, "sample", 0, None,
+                            ["env.backend=gymnasium", "env.repeat_action_probability=0"])
+    finally:
+        module.make_env = real
+    assert seen[0]["repeat_action_probability"] == 0.0 and seen[0]["backend"] == "gymnasium"
     # scored one at a time and pooled: the same records and the same analysis
     xb.main([str(runs["breakout_native"]), "--episodes", "3", "--out", str(tmp_path / "a")])
     later = xb.main([str(runs["breakout"]), "--episodes", "3", "--out", str(tmp_path / "b"),

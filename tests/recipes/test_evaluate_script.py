@@ -81,19 +81,25 @@ def test_bad_arguments_stop_with_one_line(cartpole_run, args, message):
     assert proc.returncode == 2 and proc.stderr.strip().splitlines()[-1] == message
 
 
+KEYS = ("error: --override: env.KEY=VALUE with KEY one of ['backend', 'grayscale', "
+        "'normalize', 'emulator_threads', 'physics', 'repeat_action_probability'], ")
+
+
 @pytest.mark.parametrize("override,message", [
-    ("env.id=ALE/Pong-v5", "error: --override: env.KEY=VALUE with KEY one of ['backend', "
-     "'grayscale', 'normalize', 'emulator_threads', 'physics'], got 'env.id=ALE/Pong-v5'"),
-    ("backend=gymnasium", "error: --override: env.KEY=VALUE with KEY one of ['backend', "
-     "'grayscale', 'normalize', 'emulator_threads', 'physics'], got 'backend=gymnasium'"),
-    ("env.backend", "error: --override: env.KEY=VALUE with KEY one of ['backend', "
-     "'grayscale', 'normalize', 'emulator_threads', 'physics'], got 'env.backend'"),
+    ("env.id=ALE/Pong-v5", KEYS + "got 'env.id=ALE/Pong-v5'"),
+    ("backend=gymnasium", KEYS + "got 'backend=gymnasium'"),
+    ("env.backend", KEYS + "got 'env.backend'"),
     ("env.backend=ale_vector",  # make_env's own refusal, as one line
      "error: env.backend=ale_vector serves ALE ids (ALE/...), got 'CartPole-v1'"),
-    ("env.backend=", "error: --override: env.KEY=VALUE with KEY one of ['backend', "
-     "'grayscale', 'normalize', 'emulator_threads', 'physics'], got 'env.backend='"),
+    ("env.backend=", KEYS + "got 'env.backend='"),
     ("env.backend=emulator", "error: env.backend must be one of ['gymnasium', 'ale_vector'], "
      "got 'emulator'"),
+    ("env.repeat_action_probability=1.5",
+     "error: --override: env.repeat_action_probability must be in [0, 1], got 1.5"),
+    ("env.repeat_action_probability=true",
+     "error: --override: env.repeat_action_probability must be in [0, 1], got True"),
+    ("env.repeat_action_probability=0",
+     "error: --override: env.repeat_action_probability is for ALE ids, got CartPole-v1"),
 ])
 def test_a_bad_override_stops_with_one_line_naming_it(cartpole_run, override, message):
     proc = evaluate(str(cartpole_run / "checkpoints"), "--override", override)
