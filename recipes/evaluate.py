@@ -80,7 +80,7 @@ def evaluate(path: str, episodes: int, policy: str | None, seed: int,
     if changes and is_finite(cfg.env.id):
         raise ConfigError(f"--override: {cfg.env.id} is an exact finite MDP: it has no "
                           "env settings to change")
-    sticky = changes.pop("repeat_action_probability", None)
+    sticky = changes.get("repeat_action_probability")  # not a config key: make_env's own
     if sticky is not None:
         if isinstance(sticky, bool) or not isinstance(sticky, int | float) or not 0 <= sticky <= 1:
             raise ConfigError(f"--override: env.repeat_action_probability must be in [0, 1], "
@@ -88,12 +88,13 @@ def evaluate(path: str, episodes: int, policy: str | None, seed: int,
         if not is_atari(cfg.env.id):
             raise ConfigError(f"--override: env.repeat_action_probability is for ALE ids, "
                               f"got {cfg.env.id}")
+        changes["repeat_action_probability"] = float(sticky)
     for name, value in changes.items():
-        cfg.env[name] = value
+        if name != "repeat_action_probability":
+            cfg.env[name] = value
     options = env_options(cfg)
     if sticky is not None:
-        options["repeat_action_probability"] = float(sticky)
-        changes["repeat_action_probability"] = float(sticky)
+        options["repeat_action_probability"] = changes["repeat_action_probability"]
     policy = policy or cfg.eval.policy
     if policy not in EVAL_POLICIES:
         raise ConfigError(f"--policy: one of {sorted(EVAL_POLICIES)}, got {policy!r}")
