@@ -37,6 +37,7 @@ import torch
 from omegaconf import OmegaConf
 
 from torchrl_mirror.envs import is_atari, is_finite, make_env, parse_finite_id
+from torchrl_mirror.envs.atari import check_sticky_actions
 from torchrl_mirror.training import (
     EVAL_POLICIES,
     ConfigError,
@@ -82,13 +83,14 @@ def evaluate(path: str, episodes: int, policy: str | None, seed: int,
                           "env settings to change")
     sticky = changes.get("repeat_action_probability")  # not a config key: make_env's own
     if sticky is not None:
-        if isinstance(sticky, bool) or not isinstance(sticky, int | float) or not 0 <= sticky <= 1:
-            raise ConfigError(f"--override: env.repeat_action_probability must be in [0, 1], "
-                              f"got {sticky!r}")
+        try:
+            changes["repeat_action_probability"] = check_sticky_actions(
+                sticky, "env.repeat_action_probability")
+        except ValueError as err:
+            raise ConfigError(f"--override: {err}") from None
         if not is_atari(cfg.env.id):
             raise ConfigError(f"--override: env.repeat_action_probability is for ALE ids, "
                               f"got {cfg.env.id}")
-        changes["repeat_action_probability"] = float(sticky)
     for name, value in changes.items():
         if name != "repeat_action_probability":
             cfg.env[name] = value

@@ -243,3 +243,32 @@ def test_bad_settings_are_named():
         emulator_threads(-1, 4)
     assert emulator_threads(3, 8) == 3 and 1 <= emulator_threads(0, 2) <= 2
     assert ale_game("ALE/SpaceInvaders-v5") == "space_invaders"
+
+
+@pytest.mark.parametrize("backend", ["gymnasium", "ale_vector"])
+@pytest.mark.parametrize(("setting", "value", "message"), [
+    ("repeat_action_probability", float("nan"), "repeat_action_probability must be in [0, 1], "
+                                                "got nan"),
+    ("repeat_action_probability", 1.5, "repeat_action_probability must be in [0, 1], got 1.5"),
+    ("repeat_action_probability", -0.1, "repeat_action_probability must be in [0, 1], got -0.1"),
+    ("repeat_action_probability", True, "repeat_action_probability must be in [0, 1], got True"),
+    ("frame_skip", 0, "frame_skip must be an integer ≥ 1, got 0"),
+    ("frame_skip", 2.5, "frame_skip must be an integer ≥ 1, got 2.5"),
+    ("image_size", 0, "image_size must be an integer ≥ 1, got 0"),
+])
+def test_ale_settings_that_ale_would_take_or_misname_are_refused(backend, setting, value,
+                                                                  message):
+    # ALE itself takes any sticky-action float (NaN, 1.5) without a word, and names a bad
+    # frame skip "frameskip" in its own exception class: make_env refuses both first
+    with pytest.raises(ValueError) as refused:
+        make_env(BREAKOUT, 2, backend=backend, emulator_threads=1, **{setting: value})
+    assert str(refused.value) == message
+
+
+def test_non_ale_ids_check_the_ale_settings_too():
+    # they ignore the values, but a NaN is refused whichever id it comes with
+    with pytest.raises(ValueError, match=r"^repeat_action_probability must be in \[0, 1\], "
+                                         r"got nan$"):
+        make_env("CartPole-v1", 2, repeat_action_probability=float("nan"))
+    env = make_env("CartPole-v1", 2, seed=0, repeat_action_probability=0.0, frame_skip=1)
+    assert env.rollout(3)["next", "observation"].shape == (2, 3, 4)

@@ -32,7 +32,8 @@ from torchrl.envs import FlattenObservation, GrayScale, Resize, ToTensorImage, T
 from torchrl_mirror.envs.linear_resize import LinearResize
 
 __all__ = ["GRAYSCALE_MODES", "V5_FRAME_SKIP", "V5_STICKY_ACTIONS", "atari_make_kwargs",
-           "atari_transforms", "check_grayscale"]
+           "atari_transforms", "check_atari_settings", "check_grayscale",
+           "check_sticky_actions"]
 
 GRAYSCALE_MODES = ("emulator", "transform")
 V5_FRAME_SKIP = 4  # ALE v5: each agent step repeats the action for 4 emulator frames
@@ -44,6 +45,33 @@ def check_grayscale(grayscale: str) -> None:
     if grayscale not in GRAYSCALE_MODES:
         raise ValueError(f"env.grayscale must be one of {list(GRAYSCALE_MODES)}, "
                          f"got {grayscale!r}")
+
+
+def check_sticky_actions(probability: float,
+                         setting: str = "repeat_action_probability") -> float:
+    """``probability`` as a float if it is a number in [0, 1] (NaN is not), else a
+    ``ValueError`` naming ``setting``. ALE takes any float here without a word, NaN
+    and 1.5 included.
+
+    Example:
+        >>> check_sticky_actions(0)
+        0.0
+    """
+    if isinstance(probability, bool) or not isinstance(probability, int | float) \
+            or not 0 <= probability <= 1:
+        raise ValueError(f"{setting} must be in [0, 1], got {probability!r}")
+    return float(probability)
+
+
+def check_atari_settings(frame_skip: int, repeat_action_probability: float,
+                         image_size: int) -> None:
+    """Raise a ``ValueError`` naming the first of ``make_env``'s ALE keywords that is not
+    a valid value: ``frame_skip`` and ``image_size`` integers ≥ 1,
+    ``repeat_action_probability`` in [0, 1] (:func:`check_sticky_actions`)."""
+    for name, value in (("frame_skip", frame_skip), ("image_size", image_size)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name} must be an integer ≥ 1, got {value!r}")
+    check_sticky_actions(repeat_action_probability)
 
 
 def atari_make_kwargs(frame_skip: int, repeat_action_probability: float,

@@ -48,6 +48,7 @@ from torchrl_mirror.envs.atari import (
     V5_STICKY_ACTIONS,
     atari_make_kwargs,
     atari_transforms,
+    check_atari_settings,
     check_grayscale,
 )
 from torchrl_mirror.envs.batched_physics import (
@@ -200,12 +201,13 @@ def make_env(
     cost 4% of the collector's frames/s). Atari ids (``ALE/...``) get the
     report's pixel pipeline (``grayscale``: ``"emulator"`` or ``"transform"``, see
     :mod:`torchrl_mirror.envs.atari`) and v5's sticky actions / frame skip unless
-    overridden. ``backend="ale_vector"`` builds ALE ids with ale-py's C++ ``AtariVectorEnv``
-    instead (v5's semantics set explicitly, the grayscale and resize done by the emulator,
-    ``emulator_threads`` C++ threads, 0: one per core but one; see
-    :mod:`torchrl_mirror.envs.ale_vector`). MinAtar ids (``MinAtar/...``) get their grid
-    flattened to float32 (:mod:`torchrl_mirror.envs.minatar`). ``normalize="bounds"`` maps
-    the observation's
+    overridden (``frame_skip`` an integer ≥ 1, ``repeat_action_probability`` in [0, 1];
+    other ids check them and then ignore them). ``backend="ale_vector"`` builds ALE ids
+    with ale-py's C++ ``AtariVectorEnv`` instead (v5's semantics set explicitly, the
+    grayscale and resize done by the emulator, ``emulator_threads`` C++ threads, 0: one
+    per core but one; see :mod:`torchrl_mirror.envs.ale_vector`). MinAtar ids
+    (``MinAtar/...``) get their grid flattened to float32
+    (:mod:`torchrl_mirror.envs.minatar`). ``normalize="bounds"`` maps the observation's
     bounded coordinates onto [-1, 1] (:func:`bounds_normalization`). ``stagger_starts``
     cuts each copy's first episode at a random length within the id's time limit
     (:class:`~torchrl_mirror.envs.StaggeredStart`), for training envs of fixed-length
@@ -231,6 +233,7 @@ def make_env(
     if stagger_starts:
         check_staggerable(env_id, backend)
     check_physics(env_id, physics)
+    check_atari_settings(frame_skip, repeat_action_probability, image_size)
     if backend == "ale_vector":
         if not is_atari(env_id):
             raise ValueError(f"env.backend=ale_vector serves ALE ids (ALE/...), got {env_id!r}")
