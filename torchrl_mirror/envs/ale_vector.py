@@ -35,10 +35,11 @@ checks).
 **Frames.** The emulators are the same: with sticky actions off, the same seed and the same
 actions, the 210×160 grayscale frames equal the gymnasium backend's pixel for pixel
 (tested). The resize differs: ale-py resizes in C++ with its own kernel, the
-gymnasium backend with TorchRL's antialiased bilinear ``Resize``. Along a Breakout rollout
-the two 64×64 frames differ by 0.007 on average (of a [0, 1] range) and by at most about
-0.12 at the edges of the paddle, ball and bricks (``tests/envs/test_ale_vector.py``
-bounds both).
+gymnasium backend with TorchRL's antialiased bilinear ``Resize``. Along the 60-step Breakout
+rollout of ``tests/envs/test_ale_vector.py`` (which bounds both) the two 64×64 frames
+differ by 0.007 on average (of a [0, 1] range) and by at most about 0.12, at the edges of
+the paddle, ball and bricks; over 2,000 steps, by 0.0032 on average and 0.35 at most
+(``benchmarks/resize_kernels.py``: ale-py draws the ball brighter and tighter).
 
 **State.** ale-py's vector interface cannot save or restore its emulators, so
 :func:`~torchrl_mirror.envs.snapshot.env_state` records that it could not
