@@ -3,7 +3,12 @@
 import pytest
 import torch
 
-from torchrl_mirror.training import available_cores, torch_threads, update_threads
+from torchrl_mirror.training import (
+    available_cores,
+    hydra_multirun,
+    torch_threads,
+    update_threads,
+)
 
 
 def test_torch_threads_sets_the_count_for_the_block_and_restores_it():
@@ -41,7 +46,14 @@ def test_update_threads_resolves_null_zero_and_a_count():
     assert update_threads(5, threads=1) == 5
 
 
-@pytest.mark.parametrize("bad", [-1, "2", 2.0, False])
+def test_update_threads_auto_gives_a_lone_run_every_core_and_a_multirun_job_its_own():
+    assert update_threads("auto", threads=1) == available_cores()
+    assert update_threads("auto", threads=3, side_by_side=True) == 3
+    assert update_threads(0, threads=1, side_by_side=True) == available_cores()  # as asked
+    assert not hydra_multirun()  # no Hydra app runs in the tests' process
+
+
+@pytest.mark.parametrize("bad", [-1, "2", 2.0, False, "Auto"])
 def test_update_threads_refuses_anything_else_with_its_name(bad):
     with pytest.raises(ValueError, match=r"^update_threads: must be null \(as threads\), 0 "):
         update_threads(bad, threads=1)

@@ -11,8 +11,9 @@ seed: 0
 device: auto                 # auto (CUDA when present, else CPU) | cpu | cuda
 threads: 1                   # torch CPU threads (while collecting)
 update_threads: null         # torch threads of the update (GAE, proximal epochs, critic fit):
-                             # null (as threads) | 0 (one per core) | n. Jobs run side by side
-                             # (--multirun, kl_direction.py) share the cores: keep null
+                             # null (as threads) | 0 (one per core) | auto (0 for a lone run,
+                             # null for the jobs of a --multirun, which share the cores;
+                             # env=minatar_breakout sets it) | n
 
 env:
   id: CartPole-v1            # any gymnasium id

@@ -15,8 +15,9 @@ device: auto                 # auto (CUDA when present, else CPU) | cpu | cuda
 threads: 1                   # torch CPU threads (while collecting)
 update_threads: null         # torch threads of the update (GAE, TRPO step, critic fit), when
                              # the emulators wait: null (as threads) | 0 (one per core, all
-                             # of them; env.emulator_threads=0 leaves one) | n. Jobs run side
-                             # by side (--multirun, kl_direction.py) share the cores: keep null
+                             # of them; env.emulator_threads=0 leaves one) | auto (0 for a
+                             # lone run, null for the jobs of a --multirun, which share the
+                             # cores; env=breakout_native and minatar_breakout set it) | n
 
 env:
   id: CartPole-v1            # any gymnasium id; ALE/... ids get the report's pixel pipeline.

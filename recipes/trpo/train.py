@@ -46,6 +46,7 @@ from torchrl_mirror.training import (
     evaluation_seed,
     fit_critic,
     hydra_main,
+    hydra_multirun,
     load_checkpoint,
     load_runtime_state,
     logger_options,
@@ -119,7 +120,8 @@ def check_config(cfg: DictConfig) -> None:
 def train(cfg: DictConfig, run: RunFolder) -> dict:
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)  # the collection's; the update's below
-    update_pool = update_threads(cfg.get("update_threads"), threads=cfg.threads)
+    update_pool = update_threads(cfg.get("update_threads"), threads=cfg.threads,
+                                 side_by_side=hydra_multirun())  # auto: a lone run's cores
     device = resolve_device(cfg.device)
 
     # 1. environments: training copies (in collector.interleave groups, stepped in turn),

@@ -12,7 +12,7 @@ import pytest
 from omegaconf import OmegaConf
 from recipe_cli import ROOT, assert_one_line_error, compose, run_in_process
 
-from torchrl_mirror.training import ConfigError, check_types
+from torchrl_mirror.training import ConfigError, available_cores, check_types
 
 TRPO = ROOT / "recipes" / "trpo" / "train.py"
 TINY = ["preset=sample_efficient", "collector.total_frames=1024", "eval.episodes=2",
@@ -112,13 +112,24 @@ def test_a_bad_setting_is_one_line_status_2_and_no_folder(tmp_path, override, me
 @pytest.mark.slow
 def test_a_multirun_on_the_joblib_launcher_writes_one_folder_per_job(tmp_path):
     sweep = tmp_path / "sweep"
-    proc = _hydra("-m", "seed=0,1", f"hydra.sweep.dir={sweep}", *TINY, cwd=tmp_path)
+    proc = _hydra("-m", "seed=0,1", f"hydra.sweep.dir={sweep}", "update_threads=auto", *TINY,
+                  cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "JoblibLauncher" in OmegaConf.load(sweep / "multirun.yaml").hydra.launcher._target_
     seeds = [OmegaConf.load(sweep / job / "config.yaml").seed for job in ("0", "1")]
-    curves = [json.loads((sweep / job / "summary.json").read_text())["eval_curve"]
-              for job in ("0", "1")]
-    assert seeds == [0, 1] and curves[0] != curves[1]
+    summaries = [json.loads((sweep / job / "summary.json").read_text()) for job in ("0", "1")]
+    assert seeds == [0, 1] and summaries[0]["eval_curve"] != summaries[1]["eval_curve"]
+    # update_threads=auto: the jobs share the cores, so each update keeps threads=1
+    assert [summary["threads"] for summary in summaries] == [{"collection": 1, "update": 1}] * 2
+
+
+@pytest.mark.slow
+def test_update_threads_auto_gives_a_lone_hydra_run_every_core(tmp_path):
+    proc = _hydra(f"hydra.run.dir={tmp_path / 'run'}", "update_threads=auto", *TINY,
+                  cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["threads"] == {"collection": 1, "update": available_cores()}
 
 
 @pytest.mark.slow

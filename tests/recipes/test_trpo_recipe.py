@@ -119,10 +119,11 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
         ("env.emulator_threads=-1",
          "env.emulator_threads must be an integer ≥ 0 (0: one per core but one), got -1"),
         ("update_threads=-1",
-         "update_threads: must be null (as threads), 0 (one per core) or an integer ≥ 1, got -1"),
+         "update_threads: must be null (as threads), 0 (one per core), auto (0 alone, null in "
+         "a --multirun) or an integer ≥ 1, got -1"),
         ("update_threads=two",
-         "update_threads: must be null (as threads), 0 (one per core) or an integer ≥ 1, "
-         "got 'two'"),
+         "update_threads: must be null (as threads), 0 (one per core), auto (0 alone, null in "
+         "a --multirun) or an integer ≥ 1, got 'two'"),
         ("optim.max_kl_schedule=cosine",
          "optim.max_kl_schedule: one of ['constant', 'linear'], got 'cosine'"),
         ("optim.max_kl_schedule=linear",
@@ -229,7 +230,7 @@ def test_the_native_atari_backend_trains_and_resumes_with_new_episodes(tmp_path,
 def test_breakout_native_is_the_reports_setup_on_the_interleaved_native_backend():
     native, report = compose("trpo", "env=breakout_native"), compose("trpo", "env=breakout")
     assert native.env.backend == "ale_vector" and native.collector.interleave == 2
-    assert native.update_threads == 0 and report.update_threads is None
+    assert native.update_threads == "auto" and report.update_threads is None
     native.env.backend, native.collector.interleave = "gymnasium", 1
     native.update_threads = None
     assert native == report  # nothing else differs from env=breakout

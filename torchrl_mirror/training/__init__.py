@@ -50,7 +50,12 @@ from torchrl_mirror.training.resume import (
 )
 from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve, frames_to_threshold
-from torchrl_mirror.training.threads import available_cores, torch_threads, update_threads
+from torchrl_mirror.training.threads import (
+    available_cores,
+    hydra_multirun,
+    torch_threads,
+    update_threads,
+)
 from torchrl_mirror.training.tracker import (
     LOGGER_BACKENDS,
     Tracker,
@@ -106,6 +111,7 @@ __all__ = [
     "fit_critic",
     "code_version",
     "available_cores",
+    "hydra_multirun",
     "torch_threads",
     "update_threads",
     "WorkerPool",

@@ -7,7 +7,9 @@ torch thread is right there. The update that follows (GAE, the trust-region step
 Fisher-vector products, the critic's epochs) is a few large matrix products over the
 whole batch, while the emulators wait for the next batch: every core can serve it.
 :func:`torch_threads` switches the count for a ``with`` block and puts the previous one
-back; :func:`update_threads` reads the setting a recipe takes for the update phase.
+back; :func:`update_threads` reads the setting a recipe takes for the update phase, whose
+``"auto"`` gives every core to a lone run and keeps the collection's count for the jobs
+of a ``--multirun`` (:func:`hydra_multirun`), which share the cores.
 
 Example:
     >>> import torch
@@ -29,7 +31,7 @@ from collections.abc import Iterator
 
 import torch
 
-__all__ = ["available_cores", "torch_threads", "update_threads"]
+__all__ = ["available_cores", "hydra_multirun", "torch_threads", "update_threads"]
 
 
 def available_cores() -> int:
@@ -39,17 +41,36 @@ def available_cores() -> int:
     return os.cpu_count() or 1
 
 
-def update_threads(setting: int | None, *, threads: int) -> int:
+def update_threads(setting: int | str | None, *, threads: int,
+                   side_by_side: bool = False) -> int:
     """The torch threads of the update phase: ``None`` → ``threads`` (the collection's
     count, the same as before this setting existed); ``0`` → one per available core;
-    ``n ≥ 1`` → ``n``. Anything else raises a one-line ``ValueError`` naming
-    ``update_threads``."""
+    ``n ≥ 1`` → ``n``; ``"auto"`` → one per core for a run alone on the machine and
+    ``threads`` when ``side_by_side`` (jobs of a ``--multirun`` share the cores, and
+    every core for each oversubscribes them: :func:`hydra_multirun` tells a recipe).
+    Anything else raises a one-line ``ValueError`` naming ``update_threads``.
+
+    Example:
+        >>> update_threads("auto", threads=1, side_by_side=True)
+        1
+    """
     if setting is None:
         return threads
+    if setting == "auto":
+        return threads if side_by_side else available_cores()
     if not isinstance(setting, int) or isinstance(setting, bool) or setting < 0:
-        raise ValueError(f"update_threads: must be null (as threads), 0 (one per core) or an "
-                         f"integer ≥ 1, got {setting!r}")
+        raise ValueError(f"update_threads: must be null (as threads), 0 (one per core), auto "
+                         f"(0 alone, null in a --multirun) or an integer ≥ 1, got {setting!r}")
     return setting or available_cores()
+
+
+def hydra_multirun() -> bool:
+    """Whether this process runs a job of a Hydra ``--multirun`` (whose launcher may run
+    its jobs side by side), from Hydra's own record of the run; ``False`` outside Hydra."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
 
 
 @contextlib.contextmanager

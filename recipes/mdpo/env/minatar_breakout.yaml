@@ -2,6 +2,9 @@
 # MDPO on MinAtar Breakout (the minatar extra: pip install 'torchrl-mirror[minatar]'):
 # a 10×10 grid of 4 boolean channels, flattened to 400 inputs, 3 actions, +1 per brick,
 # sticky actions 0.1 (MinAtar's own settings). Only the differences from config.yaml.
+update_threads: auto          # the update on every core for a lone run (MDPO's 1.43× the
+                              # frames/s of one thread here), null in a --multirun
+
 env:
   id: MinAtar/Breakout-v1
   num_envs: 32                # 128 steps per copy and batch
