@@ -48,7 +48,9 @@ def update_threads(setting: int | str | None, *, threads: int,
     ``n ≥ 1`` → ``n``; ``"auto"`` → one per core for a run alone on the machine and
     ``threads`` when ``side_by_side`` (jobs of a ``--multirun`` share the cores, and
     every core for each oversubscribes them: :func:`hydra_multirun` tells a recipe).
-    Anything else raises a one-line ``ValueError`` naming ``update_threads``.
+    Anything else raises a one-line ``ValueError`` naming ``update_threads``. The count
+    changes the update's floating-point sums, so a run repeats bit for bit only on the
+    same count (recipes record it in summary.json's ``threads``).
 
     Example:
         >>> update_threads("auto", threads=1, side_by_side=True)
