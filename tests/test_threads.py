@@ -2,10 +2,12 @@
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 
 from torchrl_mirror.training import (
     available_cores,
-    hydra_multirun,
+    hydra_jobs_side_by_side,
+    resumed_update_threads,
     torch_threads,
     update_threads,
 )
@@ -46,11 +48,42 @@ def test_update_threads_resolves_null_zero_and_a_count():
     assert update_threads(5, threads=1) == 5
 
 
-def test_update_threads_auto_gives_a_lone_run_every_core_and_a_multirun_job_its_own():
+def test_update_threads_auto_gives_a_run_every_core_and_a_parallel_job_its_own():
     assert update_threads("auto", threads=1) == available_cores()
     assert update_threads("auto", threads=3, side_by_side=True) == 3
     assert update_threads(0, threads=1, side_by_side=True) == available_cores()  # as asked
-    assert not hydra_multirun()  # no Hydra app runs in the tests' process
+
+
+@pytest.mark.parametrize(("mode", "launcher", "side_by_side"), [
+    ("RUN", {"_target_": "hydra._internal.core_plugins.basic_launcher.BasicLauncher"}, False),
+    ("MULTIRUN", {"_target_": "hydra._internal.core_plugins.basic_launcher.BasicLauncher"},
+     False),  # one job after another
+    ("MULTIRUN", {"_target_": "hydra_plugins.hydra_joblib_launcher.joblib_launcher."
+                              "JoblibLauncher", "n_jobs": -1}, True),
+    ("MULTIRUN", {"_target_": "hydra_plugins.hydra_joblib_launcher.joblib_launcher."
+                              "JoblibLauncher", "n_jobs": 1}, False),
+    ("MULTIRUN", {"_target_": "hydra_plugins.hydra_ray_launcher.ray_launcher.RayLauncher"},
+     True),
+])
+def test_hydra_jobs_side_by_side_reads_the_run_mode_and_the_launcher(mode, launcher,
+                                                                     side_by_side):
+    from hydra.types import RunMode
+
+    hydra_cfg = OmegaConf.create({"mode": mode, "launcher": launcher})
+    assert hydra_jobs_side_by_side(hydra_cfg) is side_by_side
+    as_hydra_has_it = {"mode": RunMode[mode], "launcher": launcher}  # the enum, not its name
+    assert hydra_jobs_side_by_side(as_hydra_has_it) is side_by_side
+    assert not hydra_jobs_side_by_side()  # the tests' process runs no Hydra app
+
+
+def test_a_resume_under_auto_keeps_the_saved_count_and_says_so(capsys):
+    assert resumed_update_threads("auto", 2, 1) == 1
+    assert capsys.readouterr().out == ("resume: update_threads=auto keeps the checkpoint's "
+                                       "run's 1 update thread(s)\n")
+    assert resumed_update_threads(3, 3, 1) == 3  # an explicit count wins, with a warning
+    assert "the resumed run is not the uninterrupted one bit for bit" in capsys.readouterr().out
+    assert resumed_update_threads("auto", 2, None) == 2  # a checkpoint from before the key
+    assert resumed_update_threads(None, 1, 1) == 1 and capsys.readouterr().out == ""
 
 
 @pytest.mark.parametrize("bad", [-1, "2", 2.0, False, "Auto"])

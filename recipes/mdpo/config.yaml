@@ -11,9 +11,10 @@ seed: 0
 device: auto                 # auto (CUDA when present, else CPU) | cpu | cuda
 threads: 1                   # torch CPU threads (while collecting)
 update_threads: null         # torch threads of the update (GAE, proximal epochs, critic fit):
-                             # null (as threads) | 0 (one per core) | auto (0 for a lone run,
-                             # null for the jobs of a --multirun, which share the cores;
-                             # env=minatar_breakout sets it) | n
+                             # null (as threads) | 0 (one per core) | auto (0, but null for
+                             # the jobs of a parallel --multirun, which share the cores;
+                             # env=minatar_breakout sets it) | n. Separate runs started
+                             # side by side: null
 
 env:
   id: CartPole-v1            # any gymnasium id

@@ -53,14 +53,15 @@ from torchrl_mirror.training import (
     env_options,
     evaluation_seed,
     fit_critic,
+    hydra_jobs_side_by_side,
     hydra_main,
-    hydra_multirun,
     load_checkpoint,
     load_runtime_state,
     logger_options,
     make_evaluator,
     parameter_checksum,
     resolve_device,
+    resumed_update_threads,
     rng_state,
     runtime_state,
     save_checkpoint,
@@ -102,7 +103,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)  # the collection's; the update's is update_pool
     update_pool = update_threads(cfg.get("update_threads"), threads=cfg.threads,
-                                 side_by_side=hydra_multirun())  # auto: a lone run's cores
+                                 side_by_side=hydra_jobs_side_by_side())
     device = resolve_device(cfg.device)
 
     # 1. environments: training copies, and separate evaluation copies (evaluation_seed)
@@ -137,6 +138,8 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
         state = load_checkpoint(cfg.checkpoint.resume)
         check_same_env(state, cfg)
         changed_settings(state, cfg)  # one line each; this run's settings are the ones used
+        update_pool = resumed_update_threads(cfg.get("update_threads"), update_pool,
+                                             state.get("update_threads"))  # auto: the saved
         actor.load_state_dict(state["actor"])
         critic.load_state_dict(state["critic"])
         load_optimizer_state(critic_optim, state["critic_optimizer"])
@@ -159,6 +162,7 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             "mirror_descent": mdpo.state_dict(),
             "runtime": runtime,  # envs, pending observations, RNG: an exact resume
             "config": OmegaConf.to_container(cfg),
+            "update_threads": update_pool,  # the count its sums depend on
             "code_version": tracker.code_version,  # the commit this run started on
         })
 

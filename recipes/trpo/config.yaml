@@ -15,9 +15,10 @@ device: auto                 # auto (CUDA when present, else CPU) | cpu | cuda
 threads: 1                   # torch CPU threads (while collecting)
 update_threads: null         # torch threads of the update (GAE, TRPO step, critic fit), when
                              # the emulators wait: null (as threads) | 0 (one per core, all
-                             # of them; env.emulator_threads=0 leaves one) | auto (0 for a
-                             # lone run, null for the jobs of a --multirun, which share the
-                             # cores; env=breakout_native and minatar_breakout set it) | n
+                             # of them; env.emulator_threads=0 leaves one) | auto (0, but
+                             # null for the jobs of a parallel --multirun, which share the
+                             # cores; env=breakout_native and minatar_breakout set it) | n.
+                             # Separate runs started side by side: null
 
 env:
   id: CartPole-v1            # any gymnasium id; ALE/... ids get the report's pixel pipeline.

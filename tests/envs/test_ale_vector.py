@@ -245,15 +245,20 @@ def test_bad_settings_are_named():
     assert ale_game("ALE/SpaceInvaders-v5") == "space_invaders"
 
 
+STICKY = "repeat_action_probability must be a number in [0, 1], got "
+
+
 @pytest.mark.parametrize("backend", ["gymnasium", "ale_vector"])
 @pytest.mark.parametrize(("setting", "value", "message"), [
-    ("repeat_action_probability", float("nan"), "repeat_action_probability must be in [0, 1], "
-                                                "got nan"),
-    ("repeat_action_probability", 1.5, "repeat_action_probability must be in [0, 1], got 1.5"),
-    ("repeat_action_probability", -0.1, "repeat_action_probability must be in [0, 1], got -0.1"),
-    ("repeat_action_probability", True, "repeat_action_probability must be in [0, 1], got True"),
+    ("repeat_action_probability", float("nan"), STICKY + "nan"),
+    ("repeat_action_probability", 1.5, STICKY + "1.5"),
+    ("repeat_action_probability", -0.1, STICKY + "-0.1"),
+    ("repeat_action_probability", True, STICKY + "True"),
+    ("repeat_action_probability", "0.25", STICKY + "'0.25'"),
+    ("repeat_action_probability", np.float32("nan"), STICKY + "np.float32(nan)"),
     ("frame_skip", 0, "frame_skip must be an integer ≥ 1, got 0"),
     ("frame_skip", 2.5, "frame_skip must be an integer ≥ 1, got 2.5"),
+    ("frame_skip", np.bool_(True), "frame_skip must be an integer ≥ 1, got np.True_"),
     ("image_size", 0, "image_size must be an integer ≥ 1, got 0"),
 ])
 def test_ale_settings_that_ale_would_take_or_misname_are_refused(backend, setting, value,
@@ -265,10 +270,27 @@ def test_ale_settings_that_ale_would_take_or_misname_are_refused(backend, settin
     assert str(refused.value) == message
 
 
+@pytest.mark.parametrize("backend", ["gymnasium", "ale_vector"])
+def test_numpy_numbers_are_numbers_to_the_ale_settings(backend):
+    # np.float32 is no float and np.int64 no int, but both are numbers: the same env
+    ours = make_env(BREAKOUT, 2, seed=3, backend=backend, emulator_threads=1,
+                    frame_skip=np.int64(4), repeat_action_probability=np.float32(0.0),
+                    image_size=np.int32(64))
+    plain = make_env(BREAKOUT, 2, seed=3, backend=backend, emulator_threads=1,
+                     frame_skip=4, repeat_action_probability=0.0, image_size=64)
+    torch.manual_seed(0)
+    first = ours.rollout(20, break_when_any_done=False)
+    torch.manual_seed(0)
+    second = plain.rollout(20, break_when_any_done=False)
+    assert torch.equal(first["next", "observation"], second["next", "observation"])
+    ours.close()
+    plain.close()
+
+
 def test_non_ale_ids_check_the_ale_settings_too():
     # they ignore the values, but a NaN is refused whichever id it comes with
-    with pytest.raises(ValueError, match=r"^repeat_action_probability must be in \[0, 1\], "
-                                         r"got nan$"):
+    with pytest.raises(ValueError, match=r"^repeat_action_probability must be a number in "
+                                         r"\[0, 1\], got nan$"):
         make_env("CartPole-v1", 2, repeat_action_probability=float("nan"))
     env = make_env("CartPole-v1", 2, seed=0, repeat_action_probability=0.0, frame_skip=1)
     assert env.rollout(3)["next", "observation"].shape == (2, 3, 4)

@@ -95,9 +95,9 @@ KEYS = ("error: --override: env.KEY=VALUE with KEY one of ['backend', 'grayscale
     ("env.backend=emulator", "error: env.backend must be one of ['gymnasium', 'ale_vector'], "
      "got 'emulator'"),
     ("env.repeat_action_probability=1.5",
-     "error: --override: env.repeat_action_probability must be in [0, 1], got 1.5"),
+     "error: --override: env.repeat_action_probability must be a number in [0, 1], got 1.5"),
     ("env.repeat_action_probability=true",
-     "error: --override: env.repeat_action_probability must be in [0, 1], got True"),
+     "error: --override: env.repeat_action_probability must be a number in [0, 1], got True"),
     ("env.repeat_action_probability=0",
      "error: --override: env.repeat_action_probability is for ALE ids, got CartPole-v1"),
 ])

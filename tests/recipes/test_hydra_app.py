@@ -50,6 +50,15 @@ def test_the_default_cartpole_run_is_the_throughput_one_and_config_fast_still_na
     assert compose("trpo", "env=breakout").optim.critic_lr == 0.001 != default.optim.critic_lr
 
 
+@pytest.mark.parametrize("recipe,group,expected", [
+    ("trpo", "env=breakout_native", "auto"), ("trpo", "env=minatar_breakout", "auto"),
+    ("mdpo", "env=minatar_breakout", "auto"), ("trpo", "env=breakout", None),
+    ("trpo", "env=cartpole", None), ("mdpo", "env=cartpole", None),
+])
+def test_the_update_threads_each_env_group_sets(recipe, group, expected):
+    assert compose(recipe, group).update_threads == expected
+
+
 def test_groups_compose_on_one_line():
     cfg = compose("trpo", "env=breakout", "loss.kl_direction=reverse", "preset=fast")
     breakout, fast = compose("trpo", "env=breakout"), compose("trpo", "preset=fast")
@@ -112,24 +121,51 @@ def test_a_bad_setting_is_one_line_status_2_and_no_folder(tmp_path, override, me
 @pytest.mark.slow
 def test_a_multirun_on_the_joblib_launcher_writes_one_folder_per_job(tmp_path):
     sweep = tmp_path / "sweep"
-    proc = _hydra("-m", "seed=0,1", f"hydra.sweep.dir={sweep}", "update_threads=auto", *TINY,
-                  cwd=tmp_path)
+    proc = _hydra("-m", "seed=0,1", f"hydra.sweep.dir={sweep}", *TINY, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "JoblibLauncher" in OmegaConf.load(sweep / "multirun.yaml").hydra.launcher._target_
     seeds = [OmegaConf.load(sweep / job / "config.yaml").seed for job in ("0", "1")]
-    summaries = [json.loads((sweep / job / "summary.json").read_text()) for job in ("0", "1")]
-    assert seeds == [0, 1] and summaries[0]["eval_curve"] != summaries[1]["eval_curve"]
-    # update_threads=auto: the jobs share the cores, so each update keeps threads=1
-    assert [summary["threads"] for summary in summaries] == [{"collection": 1, "update": 1}] * 2
+    curves = [json.loads((sweep / job / "summary.json").read_text())["eval_curve"]
+              for job in ("0", "1")]
+    assert seeds == [0, 1] and curves[0] != curves[1]
+
+
+def _threads(run: Path) -> dict:
+    return json.loads((run / "summary.json").read_text())["threads"]
 
 
 @pytest.mark.slow
-def test_update_threads_auto_gives_a_lone_hydra_run_every_core(tmp_path):
-    proc = _hydra(f"hydra.run.dir={tmp_path / 'run'}", "update_threads=auto", *TINY,
-                  cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
-    assert summary["threads"] == {"collection": 1, "update": available_cores()}
+@pytest.mark.parametrize("recipe", ["trpo", "mdpo"])
+def test_update_threads_auto_follows_how_the_jobs_run_and_a_resume_keeps_its_count(
+        tmp_path, recipe):
+    """auto: every core alone or one job after another (the basic launcher), the
+    collection's threads for parallel jobs (joblib); a resumed job keeps its count.
+    threads = cores + 1 tells the two apart on any machine."""
+    script, cores = ROOT / "recipes" / recipe / "train.py", available_cores()
+    frames = 1024 if recipe == "trpo" else 2048  # one batch: 1,024 (preset) and 2,048
+    tiny = [*(TINY[:1] if recipe == "trpo" else []), f"collector.total_frames={2 * frames}",
+            f"eval.interval_frames={2 * frames}", "eval.episodes=2", "logger.backend=none",
+            "checkpoint.interval=1", f"threads={cores + 1}", "update_threads=auto"]
+
+    def app(*args: str) -> subprocess.CompletedProcess:
+        proc = subprocess.run([sys.executable, str(script), *args, *tiny], capture_output=True,
+                              text=True, timeout=600, cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        return proc
+
+    app(f"hydra.run.dir={tmp_path / 'alone'}")
+    assert _threads(tmp_path / "alone") == {"collection": cores + 1, "update": cores}
+    app("-m", "seed=0,1", f"hydra.sweep.dir={tmp_path / 'joblib'}")
+    for job in ("0", "1"):
+        assert _threads(tmp_path / "joblib" / job) == {"collection": cores + 1,
+                                                       "update": cores + 1}
+    app("-m", "seed=0", "hydra/launcher=basic", f"hydra.sweep.dir={tmp_path / 'basic'}")
+    assert _threads(tmp_path / "basic" / "0")["update"] == cores
+    first = sorted((tmp_path / "joblib" / "0" / "checkpoints").glob("*.pt"))[0]
+    resumed = app(f"hydra.run.dir={tmp_path / 'resumed'}", f"checkpoint.resume={first}")
+    assert _threads(tmp_path / "resumed")["update"] == cores + 1  # the job's, not auto's
+    assert (f"resume: update_threads=auto keeps the checkpoint's run's {cores + 1} update "
+            "thread(s)") in resumed.stdout
 
 
 @pytest.mark.slow

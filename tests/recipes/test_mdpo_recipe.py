@@ -86,8 +86,8 @@ def test_the_defaults_are_mdpos_schedule_with_the_forward_penalty():
     ("collector.frames_per_batch=1001",
      "collector.frames_per_batch: must be a positive multiple of env.num_envs=32, got 1001"),
     ("update_threads=-1",
-     "update_threads: must be null (as threads), 0 (one per core), auto (0 alone, null in a "
-     "--multirun) or an integer ≥ 1, got -1"),
+     "update_threads: must be null (as threads), 0 (one per core), auto (0, or null for the "
+     "jobs of a parallel --multirun) or an integer ≥ 1, got -1"),
 ])
 def test_check_config_names_the_bad_setting(override, message):
     assert check_config_error("mdpo", override) == message

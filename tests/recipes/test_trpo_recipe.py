@@ -119,11 +119,11 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
         ("env.emulator_threads=-1",
          "env.emulator_threads must be an integer ≥ 0 (0: one per core but one), got -1"),
         ("update_threads=-1",
-         "update_threads: must be null (as threads), 0 (one per core), auto (0 alone, null in "
-         "a --multirun) or an integer ≥ 1, got -1"),
+         "update_threads: must be null (as threads), 0 (one per core), auto (0, or null for "
+         "the jobs of a parallel --multirun) or an integer ≥ 1, got -1"),
         ("update_threads=two",
-         "update_threads: must be null (as threads), 0 (one per core), auto (0 alone, null in "
-         "a --multirun) or an integer ≥ 1, got 'two'"),
+         "update_threads: must be null (as threads), 0 (one per core), auto (0, or null for "
+         "the jobs of a parallel --multirun) or an integer ≥ 1, got 'two'"),
         ("optim.max_kl_schedule=cosine",
          "optim.max_kl_schedule: one of ['constant', 'linear'], got 'cosine'"),
         ("optim.max_kl_schedule=linear",

@@ -260,6 +260,10 @@ def make_ale_vector_env(env_id: str, num_envs: int, seed: int | None = None,
     (an :class:`AleVectorEnv` under TorchRL's ``RewardSum``)."""
     from ale_py.vector_env import AtariVectorEnv
 
+    from torchrl_mirror.envs.atari import check_atari_settings
+
+    frame_skip, repeat_action_probability, image_size = check_atari_settings(
+        frame_skip, repeat_action_probability, image_size)
     vector = AtariVectorEnv(ale_game(env_id), num_envs,
                             num_threads=emulator_threads(threads, num_envs),
                             **v5_vector_settings(frame_skip, repeat_action_probability,

@@ -27,6 +27,9 @@ Example:
 
 from __future__ import annotations
 
+import numbers
+
+import numpy as np
 from torchrl.envs import FlattenObservation, GrayScale, Resize, ToTensorImage, Transform
 
 from torchrl_mirror.envs.linear_resize import LinearResize
@@ -47,31 +50,41 @@ def check_grayscale(grayscale: str) -> None:
                          f"got {grayscale!r}")
 
 
+def _is_number(value, kind: type) -> bool:
+    """A ``kind`` (``numbers.Real`` / ``Integral``: Python's and NumPy's) that is no bool."""
+    return isinstance(value, kind) and not isinstance(value, bool | np.bool_)
+
+
 def check_sticky_actions(probability: float,
                          setting: str = "repeat_action_probability") -> float:
-    """``probability`` as a float if it is a number in [0, 1] (NaN is not), else a
-    ``ValueError`` naming ``setting``. ALE takes any float here without a word, NaN
-    and 1.5 included.
+    """``probability`` as a float if it is a number in [0, 1] (NaN is not; NumPy scalars
+    are numbers), else a ``ValueError`` naming ``setting``. ALE takes any float here
+    without a word, NaN and 1.5 included.
 
     Example:
         >>> check_sticky_actions(0)
         0.0
     """
-    if isinstance(probability, bool) or not isinstance(probability, int | float) \
-            or not 0 <= probability <= 1:
-        raise ValueError(f"{setting} must be in [0, 1], got {probability!r}")
+    if not _is_number(probability, numbers.Real) or not 0 <= float(probability) <= 1:
+        raise ValueError(f"{setting} must be a number in [0, 1], got {probability!r}")
     return float(probability)
 
 
 def check_atari_settings(frame_skip: int, repeat_action_probability: float,
-                         image_size: int) -> None:
-    """Raise a ``ValueError`` naming the first of ``make_env``'s ALE keywords that is not
-    a valid value: ``frame_skip`` and ``image_size`` integers ≥ 1,
-    ``repeat_action_probability`` in [0, 1] (:func:`check_sticky_actions`)."""
+                         image_size: int) -> tuple[int, float, int]:
+    """``(frame_skip, repeat_action_probability, image_size)`` as Python numbers if they
+    are valid, else a ``ValueError`` naming the first that is not: ``frame_skip`` and
+    ``image_size`` integers ≥ 1, ``repeat_action_probability`` in [0, 1]
+    (:func:`check_sticky_actions`).
+
+    Example:
+        >>> check_atari_settings(4, 0.25, 64)
+        (4, 0.25, 64)
+    """
     for name, value in (("frame_skip", frame_skip), ("image_size", image_size)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        if not _is_number(value, numbers.Integral) or value < 1:
             raise ValueError(f"{name} must be an integer ≥ 1, got {value!r}")
-    check_sticky_actions(repeat_action_probability)
+    return int(frame_skip), check_sticky_actions(repeat_action_probability), int(image_size)
 
 
 def atari_make_kwargs(frame_skip: int, repeat_action_probability: float,

@@ -233,7 +233,8 @@ def make_env(
     if stagger_starts:
         check_staggerable(env_id, backend)
     check_physics(env_id, physics)
-    check_atari_settings(frame_skip, repeat_action_probability, image_size)
+    frame_skip, repeat_action_probability, image_size = check_atari_settings(
+        frame_skip, repeat_action_probability, image_size)
     if backend == "ale_vector":
         if not is_atari(env_id):
             raise ValueError(f"env.backend=ale_vector serves ALE ids (ALE/...), got {env_id!r}")

@@ -52,7 +52,8 @@ from torchrl_mirror.training.run_folder import RunFolder
 from torchrl_mirror.training.summary import EvalCurve, frames_to_threshold
 from torchrl_mirror.training.threads import (
     available_cores,
-    hydra_multirun,
+    hydra_jobs_side_by_side,
+    resumed_update_threads,
     torch_threads,
     update_threads,
 )
@@ -111,7 +112,8 @@ __all__ = [
     "fit_critic",
     "code_version",
     "available_cores",
-    "hydra_multirun",
+    "hydra_jobs_side_by_side",
+    "resumed_update_threads",
     "torch_threads",
     "update_threads",
     "WorkerPool",

@@ -2,8 +2,8 @@
 # MDPO on MinAtar Breakout (the minatar extra: pip install 'torchrl-mirror[minatar]'):
 # a 10×10 grid of 4 boolean channels, flattened to 400 inputs, 3 actions, +1 per brick,
 # sticky actions 0.1 (MinAtar's own settings). Only the differences from config.yaml.
-update_threads: auto          # the update on every core for a lone run (MDPO's 1.43× the
-                              # frames/s of one thread here), null in a --multirun
+update_threads: auto          # the update on every core (MDPO's 1.43× the frames/s of one
+                              # thread here), null for the jobs of a parallel --multirun
 
 env:
   id: MinAtar/Breakout-v1

@@ -4,8 +4,8 @@
 # flattened to 400 inputs, 3 actions, +1 per brick, MinAtar's sticky actions 0.1. The
 # batch and networks are MDPO's (recipes/mdpo/env/minatar_breakout.yaml), so the two
 # updates see the same data. Only the differences from config.yaml.
-update_threads: auto          # the update on every core for a lone run (TRPO's 1.31× the
-                              # frames/s of one thread here), null in a --multirun
+update_threads: auto          # the update on every core (TRPO's 1.31× the frames/s of one
+                              # thread here), null for the jobs of a parallel --multirun
 
 env:
   id: MinAtar/Breakout-v1
