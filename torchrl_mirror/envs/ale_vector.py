@@ -63,6 +63,8 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, OneHot, Unbounded
 from torchrl.envs import Compose, EnvBase, RewardSum, TransformedEnv
 
+from torchrl_mirror.envs.atari import check_atari_settings
+
 __all__ = ["ATARI_BACKENDS", "NOT_RESTORABLE", "AleVectorEnv", "ale_game", "emulator_threads",
            "make_ale_vector_env", "v5_vector_settings"]
 
@@ -259,8 +261,6 @@ def make_ale_vector_env(env_id: str, num_envs: int, seed: int | None = None,
     ``image_size``² frame in [0, 1], float32), a one-hot action and ``"episode_reward"``
     (an :class:`AleVectorEnv` under TorchRL's ``RewardSum``)."""
     from ale_py.vector_env import AtariVectorEnv
-
-    from torchrl_mirror.envs.atari import check_atari_settings
 
     frame_skip, repeat_action_probability, image_size = check_atari_settings(
         frame_skip, repeat_action_probability, image_size)
