@@ -25,17 +25,19 @@ Per frame, an iteration takes collection + U₁ on the gymnasium backend (its re
 ``update_threads=null``) and collection + U_c on the native one (``update_threads=auto``
 alone), and their ratio estimates ``benchmarks/atari_backends.py``'s
 ``env=breakout_native`` ÷ gymnasium. The **bound**: with ``c`` cores no schedule of the
-native backend's per-frame work takes less than
+native backend's per-frame work, in one process as the recipe runs it, takes less than
 
     max((E + P + U₁) / c,  P + (GAE₁ + TRPO₁) / c)
 
-per frame: all the work spread perfectly over the cores, or the main thread's P plus the
-part of the update that must wait for the batch and come before the next one (the
-on-policy order; the critic's epochs could in principle run beside the next collection)
-spread perfectly. The gymnasium iteration divided by it is the most any collector or
-thread layout can gain from today's per-frame work on ``c`` cores. The table gives it for
-this machine's cores and, as a projection at the same per-core speed with the gymnasium
-backend still one process, for 4, 8 and 16. Medians over rounds; the ratios are taken
+per frame: all the work spread perfectly over the cores (this term binds any design,
+several processes included), or the main thread's P plus the part of the update that
+must wait for the batch and come before the next one (the on-policy order; the critic's
+epochs could run beside the next collection) spread perfectly. The gymnasium iteration
+divided by it is the most any collector or thread layout can gain from today's
+per-frame work on ``c`` cores. The table gives it for this machine's cores and, as a
+projection at the same per-core speed with the gymnasium backend still one process, for
+4, 8 and 16 (there the P term binds, which a design that splits the Python side over
+processes would lift). Medians over rounds; the ratios are taken
 within a round.
 
 Writes atari_frame_budget.{json,md} (with the commit and command) into --out (default
@@ -83,10 +85,11 @@ PARTS = ("gae", "trpo", "critic")
 
 def frame_bound(process_cpu: float, main_cpu: float, update_one_thread: dict[str, float],
                 cores: int) -> float:
-    """The least time per frame any schedule of the native backend's per-frame work can
-    take on ``cores`` cores: ``max((E + P + U₁) / c, P + (GAE₁ + TRPO₁) / c)``, with
-    ``process_cpu`` = E + P and ``main_cpu`` = P (the collection's CPU seconds per frame)
-    and ``update_one_thread`` the update's parts on one thread (seconds per frame).
+    """The least time per frame any one-process schedule of the native backend's
+    per-frame work can take on ``cores`` cores,
+    ``max((E + P + U₁) / c, P + (GAE₁ + TRPO₁) / c)``, with ``process_cpu`` = E + P and
+    ``main_cpu`` = P (the collection's CPU seconds per frame) and ``update_one_thread``
+    the update's parts on one thread (seconds per frame).
 
     Example:
         >>> update = {"gae": 40e-6, "trpo": 200e-6, "critic": 60e-6}
@@ -230,8 +233,10 @@ def to_markdown(result: dict) -> str:
               f"update on {cores} threads) {result['median_native_s_per_frame'] * us:.0f} "
               f"µs: native ÷ gymnasium frames/s **{result['median_estimate']:.2f}** "
               f"(rounds: {', '.join(f'{x:.2f}' for x in result['estimates'])}).", "",
-              "The most any schedule of today's native per-frame work gains over the "
-              "gymnasium backend, max((E + P + U₁) / c, P + (GAE₁ + TRPO₁) / c) per frame:",
+              "The most any one-process schedule of today's native per-frame work gains over "
+              "the gymnasium backend, max((E + P + U₁) / c, P + (GAE₁ + TRPO₁) / c) per "
+              "frame (the first term binds every design; on 2 cores it is the one that "
+              "binds):",
               "", "| cores | bound on native ÷ gymnasium |", "|---|---|"]
     for c, value in bounds.items():
         note = " (this machine)" if int(c) == cores else " (projected, same per-core speed)"
