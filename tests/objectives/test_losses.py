@@ -183,6 +183,25 @@ def test_entropy_and_kl_are_finite_and_nonnegative_for_extreme_logits(data):
     assert kl_divergence(D.Categorical(logits=p_logits), D.Categorical(logits=p_logits)) < 1e-5
 
 
+@pytest.mark.parametrize("direction", ["forward", "reverse"])
+def test_a_policy_with_a_nan_weight_reports_nan_not_zero(direction):
+    # a masked action (π = 0 exactly) counts 0 in the entropy and the KL; a NaN
+    # probability is not a masked action, and must not read as a KL or entropy of 0
+    actor = mlp_categorical_actor()
+    batch = behaviour_batch(actor)
+    with torch.no_grad():
+        next(actor.parameters())[0, 0] = float("nan")
+    divergence = ConditionalDivergenceLoss(actor, direction=direction)(batch)
+    entropy_loss = ConditionalEntropyLoss(actor, reduction="none")(batch)
+    assert divergence["conditional_divergence"].isnan()
+    assert entropy_loss["policy_entropy"].isnan().all()
+    logits = torch.tensor([[0.0, float("nan"), 1.0], [0.0, float("-inf"), 1.0]])
+    h = entropy(D.Categorical(logits=logits))
+    assert h[0].isnan() and torch.isfinite(h[1])  # the NaN row, then a masked action
+    kl = kl_divergence(D.Categorical(logits=logits), D.Categorical(logits=logits.flip(0)))
+    assert kl.isnan().all()  # each row meets the NaN row on one side
+
+
 @settings(max_examples=40, deadline=None)
 @given(
     st.floats(-1e3, 1e3), st.floats(1e-3, 1e3), st.floats(-1e3, 1e3), st.floats(1e-3, 1e3)
