@@ -12,7 +12,12 @@ import pytest
 from omegaconf import OmegaConf
 from recipe_cli import ROOT, assert_one_line_error, compose, run_in_process
 
-from torchrl_mirror.training import ConfigError, available_cores, check_types
+from torchrl_mirror.training import (
+    ConfigError,
+    available_cores,
+    check_added_settings,
+    check_types,
+)
 
 TRPO = ROOT / "recipes" / "trpo" / "train.py"
 TINY = ["preset=sample_efficient", "collector.total_frames=1024", "eval.episodes=2",
@@ -82,6 +87,65 @@ def test_a_value_of_the_wrong_type_is_named(value, message):
         check_types(OmegaConf.create({**reference, **OmegaConf.to_container(
             OmegaConf.create(value))}), reference)
     assert str(err.value) == message
+
+
+@pytest.mark.parametrize("value,message", [
+    ("max_kl: .inf", "max_kl: must be a finite number, got inf"),
+    ("max_kl: .nan", "max_kl: must be a finite number, got nan"),
+    ("resume: -.inf", "resume: must be a finite number, got -inf"),  # null takes any
+    ("hidden: [64, .inf]", "hidden: must be a finite number, got [64, inf]"),
+    ("extra: .inf", "extra: must be a finite number, got inf"),  # not in the reference
+])
+def test_no_setting_may_be_infinite_or_nan(value, message):
+    reference = {"max_kl": 0.01, "hidden": [64], "resume": None}
+    with pytest.raises(ConfigError) as err:
+        check_types(OmegaConf.create({**reference, **OmegaConf.to_container(
+            OmegaConf.create(value))}), reference)
+    assert str(err.value) == message
+
+
+@pytest.mark.parametrize("recipe,overrides", [
+    ("trpo", ["+env.reward_scale=0.5"]),  # read where present (env/acrobot.yaml sets it)
+    ("a3c", ["+experiment=dual_averaging"]), ("trpo", ["+hydra.job.chdir=false"]),
+    ("trpo", ["optim.max_kl=0.02", "++optim.max_kl=0.03"]),
+])
+def test_a_plus_override_of_a_setting_some_config_names_passes(recipe, overrides):
+    check_added_settings(overrides, ROOT / "recipes" / recipe)
+
+
+@pytest.mark.parametrize("override,message", [
+    ("+optim.maxkl=0.1", "optim.maxkl: not a setting of this recipe (a + override adds a key "
+                         "that nothing reads); did you mean optim.max_kl?"),
+    ("++model.hiden=[32]", "model.hiden: not a setting of this recipe (a + override adds a "
+                           "key that nothing reads); did you mean model.hidden?"),
+    ("+zzz=1", "zzz: not a setting of this recipe (a + override adds a key that nothing "
+               "reads)"),
+])
+def test_a_plus_override_of_a_key_nothing_reads_is_named(override, message):
+    with pytest.raises(ConfigError) as err:
+        check_added_settings([override], ROOT / "recipes" / "trpo")
+    assert str(err.value) == message
+
+
+@pytest.mark.parametrize("recipe,override,message", [
+    ("trpo", "optim.critic_lr=inf", "optim.critic_lr: must be a finite number, got inf"),
+    ("mdpo", "+optim.maxkl=0.1", "optim.maxkl: not a setting of this recipe (a + override "
+                                 "adds a key that nothing reads)"),
+    ("reps", "seed=-1", "seed: must be an integer ≥ 0, got -1"),
+    ("a3c", "seed=-1", "seed: must be an integer ≥ 0, got -1"),
+    ("trpo", "model.hidden=[0]",
+     "model.hidden: must be a list of layer widths, integers ≥ 1, got [0]"),
+    ("mdpo", "model.critic_hidden=[64,-3]",
+     "model.critic_hidden: must be a list of layer widths, integers ≥ 1, got [64, -3]"),
+    ("trpo", "eval.episodes=0", "eval.episodes: must be ≥ 1, got 0"),
+])
+def test_bad_values_the_recipes_took_stop_in_process_with_one_line(tmp_path, recipe,
+                                                                   override, message):
+    code, stderr = run_in_process(recipe, tmp_path / "run", override)
+    if message.endswith("reads)"):  # the hint depends on the recipe's settings
+        assert stderr.strip().startswith(f"error: {message}"), stderr
+        message = stderr.strip().removeprefix("error: ")
+    assert_one_line_error(code, stderr, message, tmp_path / "run")
 
 
 def test_values_of_the_right_type_pass():

@@ -45,9 +45,10 @@ def entropy(dist: D.Distribution, samples: int = 1) -> torch.Tensor:
     r"""H(π(·|x)) per state, shape ``dist.batch_shape``.
 
     Exact for categorical distributions (masked actions, π = 0 exactly, contribute 0;
-    logits up to ±1e4 are fine; a NaN probability stays NaN), analytic where torch.distributions implements it, and otherwise the
-    Monte-Carlo estimate −(1/n) Σ log π(a_i|x), a_i ∼ π (reparameterised when
-    possible, so it carries a gradient), with n = ``samples``.
+    logits up to ±1e4 are fine; a NaN probability stays NaN), analytic where
+    torch.distributions implements it, and otherwise the Monte-Carlo estimate
+    −(1/n) Σ log π(a_i|x), a_i ∼ π (reparameterised when possible, so it carries a
+    gradient), with n = ``samples``.
     """
     if is_discrete(dist):
         logp = _log_probs(dist)
@@ -73,9 +74,10 @@ def kl_divergence(p: D.Distribution, q: D.Distribution, samples: int = 1) -> tor
     r"""KL(p‖q) per state, shape ``p.batch_shape``, never negative.
 
     Exact for categorical distributions — Σ_a p (log p − log q) with 0·log 0 = 0, so
-    masked actions and logits up to ±1e4 stay finite, and a NaN probability stays NaN — analytic where
-    torch.distributions registers the pair, and otherwise the Monte-Carlo estimate
-    (1/n) Σ log p(x_i) − log q(x_i), x_i ∼ p (reparameterised when possible).
+    masked actions and logits up to ±1e4 stay finite, and a NaN probability stays
+    NaN — analytic where torch.distributions registers the pair, and otherwise the
+    Monte-Carlo estimate (1/n) Σ log p(x_i) − log q(x_i), x_i ∼ p (reparameterised when
+    possible).
     """
     if is_discrete(p) and is_discrete(q):
         logp, logq = _log_probs(p), _log_probs(q)

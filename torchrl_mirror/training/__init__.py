@@ -20,6 +20,7 @@ from torchrl_mirror.training.checks import (
 from torchrl_mirror.training.cli import (
     ConfigError,
     check,
+    check_added_settings,
     check_types,
     compose_config,
     hydra_main,
@@ -71,6 +72,7 @@ __all__ = [
     "compose_config",
     "run_recipe",
     "hydra_main",
+    "check_added_settings",
     "check_types",
     "make_ray_collector",
     "InterleavedCollector",

@@ -29,14 +29,16 @@ def resolve_device(name: str) -> torch.device:
 
 def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batch") -> None:
     """Check ``device``, ``seed``, ``threads`` (and ``update_threads``), ``env``, the frame
-    budget, ``eval``, ``logger`` and ``checkpoint``; ``batch_key`` names the per-iteration
+    budget, ``eval``, the layer widths ``model.hidden`` and ``model.critic_hidden``,
+    ``logger`` and ``checkpoint``; ``batch_key`` names the per-iteration
     frame count (or ``None``)."""
     check(cfg.device in ("auto", "cpu", "cuda"), "device",
           f"auto, cpu or cuda, got {cfg.device!r}")
     check(cfg.device != "cuda" or torch.cuda.is_available(), "device", "cuda is not available")
-    check(isinstance(cfg.seed, int) and not isinstance(cfg.seed, bool), "seed",
-          f"must be an integer, got {cfg.seed!r}")
-    check(isinstance(cfg.threads, int) and cfg.threads >= 1, "threads", "must be an integer ≥ 1")
+    check(isinstance(cfg.seed, int) and not isinstance(cfg.seed, bool) and cfg.seed >= 0,
+          "seed", f"must be an integer ≥ 0, got {cfg.seed!r}")
+    check(isinstance(cfg.threads, int) and cfg.threads >= 1, "threads",
+          f"must be an integer ≥ 1, got {cfg.threads!r}")
     if "update_threads" in cfg:  # the recipes whose update runs on its own thread count
         try:
             update_threads(cfg.update_threads, threads=cfg.threads)
@@ -94,8 +96,14 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
               f"must be a positive multiple of env.num_envs={cfg.env.num_envs}, got {fpb}")
         check(cfg.collector.total_frames >= fpb, "collector.total_frames",
               f"must be ≥ {batch_key}={fpb}, got {cfg.collector.total_frames}")
-    check(cfg.eval.interval_frames > 0 and cfg.eval.episodes >= 1 and cfg.eval.max_steps >= 1,
-          "eval", "interval_frames, episodes and max_steps must be positive")
+    for key in ("interval_frames", "episodes", "max_steps"):
+        check(cfg.eval[key] >= 1, f"eval.{key}", f"must be ≥ 1, got {cfg.eval[key]!r}")
+    if "model" in cfg:
+        for key in ("hidden", "critic_hidden"):
+            widths = cfg.model.get(key)
+            check(widths is None or all(isinstance(w, int) and not isinstance(w, bool)
+                                        and w >= 1 for w in widths), f"model.{key}",
+                  f"must be a list of layer widths, integers ≥ 1, got {widths!r}")
     check(cfg.eval.policy in EVAL_POLICIES, "eval.policy",
           f"one of {sorted(EVAL_POLICIES)}, got {cfg.eval.policy!r}")
     check(cfg.logger.backend in LOGGER_BACKENDS, "logger.backend",

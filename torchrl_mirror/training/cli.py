@@ -23,6 +23,8 @@ folder behind.
 
 from __future__ import annotations
 
+import difflib
+import math
 import shutil
 import sys
 from collections.abc import Callable, Sequence
@@ -36,8 +38,8 @@ from omegaconf.errors import OmegaConfBaseException
 from torchrl_mirror.training.checkpoint import flatten_config
 from torchrl_mirror.training.run_folder import RunFolder
 
-__all__ = ["ConfigError", "check", "check_types", "compose_config", "hydra_main",
-           "run_recipe"]
+__all__ = ["ConfigError", "check", "check_added_settings", "check_types", "compose_config",
+           "hydra_main", "run_recipe"]
 
 
 class ConfigError(ValueError):
@@ -54,7 +56,8 @@ def check_types(cfg: DictConfig, reference: DictConfig | dict) -> None:
     """Raise ``ConfigError`` naming the first setting of ``cfg`` whose value has another
     type than ``reference``'s (the recipe's ``config.yaml``): a bool for a bool, an
     integer for an integer, a number for a float, text for text, a list for a list;
-    ``null`` in the reference takes anything.
+    ``null`` in the reference takes anything. No setting, in the reference or not, may
+    be ``inf`` or ``nan`` (nor hold one in a list).
 
     Example:
         >>> from omegaconf import OmegaConf
@@ -69,6 +72,10 @@ def check_types(cfg: DictConfig, reference: DictConfig | dict) -> None:
     kinds = {bool: ("a boolean", (bool,)), int: ("an integer", (int,)),
              float: ("a number", (int, float)), str: ("text", (str,)),
              list: ("a list", (list,))}
+    for key, value in now.items():  # no setting of any recipe takes inf or NaN
+        for item in value if isinstance(value, list) else [value]:
+            if isinstance(item, float) and not math.isfinite(item):
+                raise ConfigError(f"{key}: must be a finite number, got {value!r}")
     for key, default in flatten_config(reference).items():
         if default is None or key not in now or type(default) not in kinds:
             continue
@@ -79,6 +86,58 @@ def check_types(cfg: DictConfig, reference: DictConfig | dict) -> None:
         if not isinstance(value, allowed) or (isinstance(value, bool) and default is not True
                                                and default is not False):
             raise ConfigError(f"{key}: must be {name}, got {value!r}")
+
+
+def known_settings(config_dir: Path) -> set[str]:
+    """Every setting any config file of the recipe names (``config*.yaml`` and the group
+    files, ``@package _global_`` ones at the root, others under their group), and the
+    groups themselves: what a ``+key=value`` override may add."""
+    known = set()
+    for path in Path(config_dir).rglob("*.yaml"):
+        group = path.parent.relative_to(config_dir).as_posix()
+        if group != ".":
+            known.add(group.replace("/", "."))
+        tree = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
+        if not isinstance(tree, dict):
+            continue
+        tree = {k: v for k, v in tree.items() if k not in ("defaults", "hydra")}
+        root = ("" if group == "." or "@package _global_" in path.read_text()
+                else group.replace("/", "."))
+        for key in flatten_config({root: tree} if root else tree):
+            parts = key.split(".")
+            known.update(".".join(parts[:i]) for i in range(1, len(parts) + 1))
+    return known
+
+
+def check_added_settings(overrides: Sequence[str], config_dir: Path) -> None:
+    """Refuse a ``+key=value`` (or ``++key=value``) override whose key no config file of
+    the recipe names: Hydra adds it, nothing reads it, and the run would go on with the
+    setting the user meant to change at its default. Raises ``ConfigError`` naming it.
+
+    Example:
+        >>> from pathlib import Path
+        >>> import torchrl_mirror
+        >>> recipes = Path(torchrl_mirror.__file__).parents[1] / "recipes"
+        >>> check_added_settings(["+optim.maxkl=0.1"], recipes / "trpo")  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        torchrl_mirror.training.cli.ConfigError: optim.maxkl: not a setting ... optim.max_kl?
+        >>> check_added_settings(["+env.reward_scale=0.5"], recipes / "trpo")  # env/acrobot
+    """
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    added = [o for o in OverridesParser.create().parse_overrides(list(overrides))
+             if (o.is_add() or o.is_force_add()) and not o.key_or_group.startswith("hydra")]
+    if not added:
+        return
+    known = known_settings(Path(config_dir))
+    for override in added:
+        key = override.key_or_group
+        if key not in known:
+            close = difflib.get_close_matches(key, sorted(known), n=1)
+            hint = f"; did you mean {close[0]}?" if close else ""
+            raise ConfigError(f"{key}: not a setting of this recipe (a + override adds a "
+                              f"key that nothing reads){hint}")
 
 
 def _reference(config_dir: Path) -> dict:
@@ -106,10 +165,11 @@ def _remove_setup(run_dir: Path, names: Sequence[str]) -> None:
 def _job(cfg: DictConfig, run_dir: Path, config_dir: Path,
          check_config: Callable[[DictConfig], None],
          train: Callable[[DictConfig, RunFolder], object],
-         setup_files: Sequence[str] = ()) -> object:
+         setup_files: Sequence[str] = (), overrides: Sequence[str] = ()) -> object:
     """Check, then create the run folder and train; on a config error undo the folder's
     setup (``setup_files``: what Hydra wrote there) and re-raise."""
     try:
+        check_added_settings(overrides, config_dir)
         check_types(cfg, _reference(config_dir))
         check_config(cfg)
         run = RunFolder.create(run_dir, cfg)
@@ -154,7 +214,7 @@ def hydra_main(config_dir: str | Path, default_config: str,
         hydra_cfg = HydraConfig.get()
         written = (hydra_cfg.output_subdir or ".hydra", f"{hydra_cfg.job.name}.log")
         return _job(cfg, Path(hydra_cfg.runtime.output_dir), config_dir, check_config,
-                    train, setup_files=written)
+                    train, setup_files=written, overrides=list(hydra_cfg.overrides.task))
 
     stderr, sys.stderr = sys.stderr, _WithoutJobErrorLine(sys.stderr)
     try:
@@ -237,7 +297,7 @@ def run_recipe(
         name, overrides = _parse(argv, default_config)
         cfg, run_dir = compose_config(config_dir, name, overrides)
         return _job(cfg, Path(run_dir or RunFolder.default_path(recipe_name)), config_dir,
-                    check_config, train)
+                    check_config, train, overrides=overrides)
     except (ConfigError, HydraException, OmegaConfBaseException) as err:
         print(f"error: {_one_line(err)}", file=sys.stderr)
         raise SystemExit(2) from None
