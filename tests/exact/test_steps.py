@@ -53,6 +53,26 @@ def test_reps_dual_value_equals_primal_regularized_value(garnet):
             assert reps_dual(garnet, mu_k, step_size, sol.values + bump) > sol.dual_value
 
 
+@pytest.mark.parametrize("shape,seed,steps", [
+    ((8, 3, 2), 5, 2), ((10, 4, 3), 8, 1), ((20, 5, 4), 11, 1), ((5, 2, 1), 11, 3),
+])
+def test_small_reps_steps_converge(shape, seed, steps):
+    """At η = 0.1 the dual g = logsumexp(z)/η carries a round-off of about eps·|log q|/η,
+    above 1e-15·|g|: a last Newton step that cuts the imbalance from 2e-10 to 5e-16 was
+    taken for an increase of g and refused, and these steps raised "did not converge"."""
+    x, a, b = shape
+    mdp = FiniteMDP.garnet(x, a, branching=b, seed=seed)
+    pi = mdp.uniform_policy()
+    for _ in range(steps):
+        mu_k = mdp.evaluate(pi).mu
+        sol = solve_reps_dual(mdp, mu_k, 0.1, initial_values=mdp.evaluate(pi).bias)
+        pi = mirror_descent_step(mdp, pi, 0.1, "shannon")
+        ev = mdp.evaluate(pi)
+        assert torch.allclose(ev.mu, sol.mu, atol=1e-10, rtol=0)
+        assert abs((sol.dual_value - (ev.rho - D_S(ev.mu, mu_k) / 0.1)).item()) < 1e-9
+        assert sol.iterations < 100  # Newton's few steps, not the 2,000-step budget
+
+
 def test_soft_bellman_gain_equals_primal_regularized_value(garnet):
     """λ = ρ(μ_{k+1}) − D_C(μ_{k+1}‖μ_k)/η for the exact D_C step."""
     pi = random_policy(garnet, 1)

@@ -139,6 +139,17 @@ def solve_reps_dual(
         )
         return grad, relative[1:].max().item()
 
+    # g = logsumexp(z) / η carries a round-off of about eps·max|z| / η: at a small η the
+    # logsumexp of z ≈ log q is a small difference of O(|log q|) terms, and dividing by η
+    # makes that noise larger than 1e-15·|g|. A step that changes g by no more than this
+    # cannot be told from a flat one.
+    finite_log_q = log_q[torch.isfinite(log_q)]
+    eps = torch.finfo(torch.float64).eps
+
+    def g_noise(eta: float, g: torch.Tensor) -> float:
+        scale = finite_log_q.abs().max().item() + eta * (r.max() - r.min()).abs().item()
+        return 1e-15 * max(1.0, g.abs().item()) + 64 * eps * scale / eta
+
     def newton(V: torch.Tensor, eta: float, budget: int, tol: float) -> tuple[torch.Tensor, int]:
         g, w = objective(V, eta)
         grad, worst = imbalance(w)
@@ -168,8 +179,8 @@ def solve_reps_dual(
                 g_new, w_new = objective(V + direction, eta)
                 grad_new, worst_new = imbalance(w_new)
                 # Armijo decrease, or — once g no longer resolves the decrease in float64
-                # — a clearly smaller imbalance at an unchanged g.
-                flat = (g_new - g).abs() <= 1e-15 * max(1.0, g.abs().item())
+                # — a clearly smaller imbalance at an unchanged g (within its round-off).
+                flat = (g_new - g).abs().item() <= g_noise(eta, g)
                 if torch.isfinite(g_new) and (
                     g_new <= g + 1e-4 * (grad @ direction) or (flat and worst_new < 0.5 * worst)
                 ):
