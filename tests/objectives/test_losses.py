@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 import torch
 from helpers import policy_of, random_logits, stationary_batch, tabular_actor
@@ -365,6 +366,30 @@ def test_wrong_keys_are_named():
         SurrogateLoss(actor)(batch.exclude("advantage"))
     with pytest.raises(KeyError, match="actor input 'observation'"):
         ConditionalEntropyLoss(actor)(batch.exclude("observation"))
+
+
+@pytest.mark.parametrize("make", [ConditionalDivergenceLoss, ConditionalEntropyLoss,
+                                  SurrogateLoss, ShannonEntropyLoss])
+def test_an_actor_without_a_distribution_is_refused_when_the_loss_is_built(make):
+    plain = TensorDictModule(torch.nn.Linear(3, 4), ["observation"], ["logits"])
+    with pytest.raises(ValueError, match=f"^{make.__name__}: the actor has no "
+                                         "ProbabilisticTensorDictModule"):
+        make(plain, **_REQUIRED.get(make, {}))
+
+
+_REQUIRED = {ShannonEntropyLoss: {"n_states": 6}}  # what each loss needs besides the actor
+
+
+@pytest.mark.parametrize("make,setting", [
+    (ConditionalEntropyLoss, "samples"), (ConditionalDivergenceLoss, "samples"),
+    (ShannonEntropyLoss, "samples"), (ShannonEntropyLoss, "n_states"),
+])
+def test_count_settings_are_whole_numbers_not_truncated(make, setting):
+    actor = mlp_categorical_actor()
+    base = _REQUIRED.get(make, {})
+    with pytest.raises(ValueError, match=f"^{setting} must be an integer ≥ 1, got 2.5$"):
+        make(actor, **base | {setting: 2.5})
+    assert getattr(make(actor, **base | {setting: np.int64(3)}), setting) == 3
 
 
 def test_actor_and_action_spec_mismatch_is_rejected():

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import math
+import numbers
 from dataclasses import dataclass
 
 import torch
@@ -90,10 +91,10 @@ def check_positive(name: str, value: float | torch.Tensor) -> float:
 
 def check_positive_int(name: str, value) -> int:
     """Return ``value``, raising ``ValueError`` naming ``name`` unless it is an integer ≥ 1
-    (``2.5``, ``True`` and ``"3"`` are refused)."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+    (``2.5``, ``True`` and ``"3"`` are refused; a NumPy integer is taken as a Python one)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
         raise ValueError(f"{name} must be an integer ≥ 1, got {value!r}")
-    return value
+    return int(value)
 
 
 def check_non_negative(name: str, value) -> float:
@@ -264,6 +265,9 @@ class PolicyLossModule(KeyedLossModule):
                 f"{type(self).__name__}: actor_network must be a TensorDictModule "
                 f"(a TorchRL ProbabilisticActor), got {type(actor_network).__name__}"
             )
+        if distribution_class_of(actor_network) is None:
+            raise ValueError(f"{type(self).__name__}: the actor has no "
+                             "ProbabilisticTensorDictModule (use a TorchRL ProbabilisticActor)")
         check_actor_matches_action_spec(actor_network, action_spec, type(self).__name__)
         self.convert_to_functional(actor_network, "actor_network")
 

@@ -38,6 +38,7 @@ from torchrl_mirror.objectives.common import (
     ActionKeys,
     PolicyLossModule,
     check_positive,
+    check_positive_int,
     check_reduction,
     reduce,
 )
@@ -91,7 +92,7 @@ class ConditionalDivergenceLoss(PolicyLossModule):
         check_positive("coeff", coeff)
         self.direction = direction
         self.reduction = check_reduction(reduction)
-        self.samples = int(check_positive("samples", samples))
+        self.samples = check_positive_int("samples", samples)
         self._init_actor(actor_network, action_spec)
         self.register_coeff_buffer("coeff", float(coeff))
 

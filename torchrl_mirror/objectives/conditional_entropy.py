@@ -30,6 +30,7 @@ from torchrl_mirror.objectives.common import (
     ActionKeys,
     PolicyLossModule,
     check_positive,
+    check_positive_int,
     check_reduction,
     reduce,
 )
@@ -70,7 +71,7 @@ class ConditionalEntropyLoss(PolicyLossModule):
         super().__init__()
         check_positive("coeff", coeff)
         self.reduction = check_reduction(reduction)
-        self.samples = int(check_positive("samples", samples))
+        self.samples = check_positive_int("samples", samples)
         self._init_actor(actor_network, action_spec)
         self.register_coeff_buffer("coeff", float(coeff))
 

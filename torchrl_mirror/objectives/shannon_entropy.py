@@ -33,7 +33,7 @@ from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.data import TensorSpec
 
-from torchrl_mirror.objectives.common import PolicyLossModule, check_positive
+from torchrl_mirror.objectives.common import PolicyLossModule, check_positive, check_positive_int
 from torchrl_mirror.objectives.functional import entropy
 
 __all__ = ["ShannonEntropyLoss"]
@@ -85,8 +85,8 @@ class ShannonEntropyLoss(PolicyLossModule):
     ) -> None:
         super().__init__()
         check_positive("coeff", coeff)
-        self.n_states = int(check_positive("n_states", n_states))
-        self.samples = int(check_positive("samples", samples))
+        self.n_states = check_positive_int("n_states", n_states)
+        self.samples = check_positive_int("samples", samples)
         self._init_actor(actor_network, action_spec)
         self.register_coeff_buffer("coeff", float(coeff))
 
