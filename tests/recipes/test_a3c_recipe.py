@@ -204,7 +204,7 @@ def test_ray_backend_with_two_workers(tmp_path):
         ("env.id=CartPole-v9",
          "env.id: unknown gymnasium environment 'CartPole-v9'; did you mean one of "
          "['CartPole-v0', 'CartPole-v1', 'phys2d/CartPole-v0', 'phys2d/CartPole-v1']?"),
-        ("seed=1.5", "seed: must be an integer, got 1.5"),
+        ("seed=1.5", "seed: must be an integer ≥ 0, got 1.5"),
     ],
 )
 def test_check_config_names_the_bad_setting(override, message):

@@ -108,7 +108,7 @@ def test_resume_continues_from_the_checkpoint_with_identical_parameters(tmp_path
          "collector.frames_per_batch: must be a positive multiple of env.num_envs=128, got 1001"),
         ("checkpoint.resume=/nonexistent/ckpt.pt",
          "checkpoint.resume: no such file or folder '/nonexistent/ckpt.pt'"),
-        ("seed=abc", "seed: must be an integer, got 'abc'"),
+        ("seed=abc", "seed: must be an integer ≥ 0, got 'abc'"),  # check_types says first
         ("sampling=tree", "sampling: single_path or vine, got 'tree'"),
         ("collector.backend=mpi", "collector.backend: local or ray, got 'mpi'"),
         ("loss.gamma=0", "loss.gamma: must be in (0, 1], got 0"),
