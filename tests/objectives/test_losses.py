@@ -392,6 +392,39 @@ def test_count_settings_are_whole_numbers_not_truncated(make, setting):
     assert getattr(make(actor, **base | {setting: np.int64(3)}), setting) == 3
 
 
+def test_wrong_shapes_and_value_keys_are_named():
+    mdp, env, actor, critic = _finite_env_and_actor()
+    batch = stationary_batch(mdp, actor, 16, 0)
+    batch["advantage"] = torch.zeros(16, 2)
+    with pytest.raises(ValueError, match=r"^SurrogateLoss: 'advantage' has shape \(16, 2\), "
+                                         r"expected one value per example: \(16,\) or "
+                                         r"\(16, 1\)$"):
+        SurrogateLoss(actor)(batch)
+    batch["advantage"] = torch.zeros(16, 1)
+    batch["value_target"] = torch.zeros(16)
+    with pytest.raises(ValueError, match=r"^CriticLoss: 'value_target' has shape \(16,\) and "
+                                         r"the critic's 'state_value' \(16, 1\)"):
+        CriticLoss(critic)(batch)
+    batch["value_target"] = torch.zeros(16, 1)
+    for loss in (CriticLoss(critic), REPSDualLoss(critic)):
+        loss.set_keys(value="v")  # the critic still writes "state_value"
+        with pytest.raises(KeyError, match=r"wrote no 'v' \(it writes \['state_value'\]\)"):
+            loss(batch)
+
+
+@pytest.mark.parametrize("hyperparams,message", [
+    ({"gamma": 1.5}, "gamma must be in (0, 1], got 1.5"),
+    ({"gamma": float("nan")}, "gamma must be in (0, 1], got nan"),
+    ({"lmbda": -1}, "lmbda must be in [0, 1], got -1"),
+])
+def test_value_estimator_hyperparameters_out_of_range_are_refused(hyperparams, message):
+    _, _, actor, critic = _finite_env_and_actor()
+    for loss in (SurrogateLoss(actor, critic), CriticLoss(critic)):
+        with pytest.raises(ValueError) as err:
+            loss.make_value_estimator(**hyperparams)
+        assert str(err.value) == f"{type(loss).__name__}.make_value_estimator: {message}"
+
+
 def test_actor_and_action_spec_mismatch_is_rejected():
     continuous = gaussian_actor(D.Normal)
     with pytest.raises(ValueError, match="Normal is continuous but the action spec is discrete"):

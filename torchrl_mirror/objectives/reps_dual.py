@@ -245,7 +245,13 @@ class REPSDualLoss(KeyedLossModule):
         dtype = self._value_dtype()
         if dtype is not None:  # a float64 V (precise duals) reads float32 observations
             inputs = inputs.apply(lambda t: t.to(dtype) if t.is_floating_point() else t)
-        return self.value_network(inputs).get(self.tensor_keys.value).reshape(-1)
+        values = self.value_network(inputs).get(self.tensor_keys.value, None)
+        if values is None:
+            raise KeyError(
+                f"REPSDualLoss: the value network wrote no {self.tensor_keys.value!r} (it "
+                f"writes {self.value_network.out_keys}); set the key with .set_keys(value=...)"
+            )
+        return values.reshape(-1)
 
     def bellman_error(self, tensordict: TensorDictBase) -> torch.Tensor:
         """δ̂_i = r_i + γ V(s'_i) − V(s_i) (``form="returns"``: G_i − V(s_i)), shape [N],

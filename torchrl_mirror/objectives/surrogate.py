@@ -92,6 +92,13 @@ class _ValueEstimatorMixin:
         value_type, hp = self._prepare_value_estimator_kwargs(value_type, **hyperparams)
         if value_type is None:
             return self
+        gamma, lmbda = hp.get("gamma"), hp.get("lmbda")
+        if gamma is not None and not 0 < float(gamma) <= 1:
+            raise ValueError(f"{type(self).__name__}.make_value_estimator: gamma must be in "
+                             f"(0, 1], got {gamma!r}")
+        if lmbda is not None and not 0 <= float(lmbda) <= 1:
+            raise ValueError(f"{type(self).__name__}.make_value_estimator: lmbda must be in "
+                             f"[0, 1], got {lmbda!r}")
         keys = self.tensor_keys
         dispatch_value_estimator(
             self,
@@ -219,6 +226,12 @@ class SurrogateLoss(_ValueEstimatorMixin, PolicyLossModule):
         log_prob = self.per_state(self.current_dist(tensordict).log_prob(action), tensordict)
         old_log_prob = self.per_state(old_log_prob, tensordict)
         if advantage.shape != log_prob.shape:
+            if advantage.numel() != log_prob.numel():
+                raise ValueError(
+                    f"{type(self).__name__}: {keys.advantage!r} has shape "
+                    f"{tuple(advantage.shape)}, expected one value per example: "
+                    f"{tuple(log_prob.shape)} or {(*log_prob.shape, 1)}"
+                )
             advantage = advantage.reshape(log_prob.shape)
         raw = advantage
         if self.normalize_advantage and advantage.numel() > 1:
@@ -305,7 +318,18 @@ class CriticLoss(_ValueEstimatorMixin, KeyedLossModule):
         target = tensordict.get(self.tensor_keys.value_target).detach()
         prediction = self.critic_network(
             tensordict.select(*self.critic_network.in_keys, strict=False).copy()
-        ).get(self.tensor_keys.value)
+        ).get(self.tensor_keys.value, None)
+        if prediction is None:
+            raise KeyError(
+                f"CriticLoss: the critic wrote no {self.tensor_keys.value!r} (it writes "
+                f"{self.critic_network.out_keys}); set the key with .set_keys(value=...)"
+            )
+        if target.shape != prediction.shape:
+            raise ValueError(
+                f"CriticLoss: {self.tensor_keys.value_target!r} has shape "
+                f"{tuple(target.shape)} and the critic's {self.tensor_keys.value!r} "
+                f"{tuple(prediction.shape)}: give one target per value, of the same shape"
+            )
         loss = self.coeff * distance_loss(prediction, target, self.loss_function)
         with torch.no_grad():
             explained = 1 - (target - prediction).var() / target.var().clamp_min(1e-12)
