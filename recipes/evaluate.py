@@ -117,7 +117,8 @@ def evaluate(path: str, episodes: int, policy: str | None, seed: int,
         return {**out, "policy": "exact", "mean": exact_average_reward(
             actor, parse_finite_id(cfg.env.id))}
     torch.manual_seed(seed)  # the sampled actions too: the same call, the same episodes
-    returns = episode_returns(actor, env, max_steps or cfg.eval.max_steps, policy)
+    returns = episode_returns(actor, env, cfg.eval.max_steps if max_steps is None
+                              else max_steps, policy)
     stderr = returns.std().item() / math.sqrt(episodes) if episodes > 1 else float("nan")
     return {**out, "policy": policy, "episodes": episodes, "seed": seed,
             "mean": returns.mean().item(), "stderr": stderr, "returns": returns.tolist()}
@@ -137,8 +138,12 @@ def main(argv=None) -> dict:
                         help=f"change an env setting before the env is built (KEY one of "
                              f"{', '.join(OVERRIDABLE)}); repeatable")
     args = parser.parse_args(argv)
-    torch.set_num_threads(args.threads)
     try:
+        for name, value, least in (("--seed", args.seed, 0), ("--max-steps", args.max_steps, 1),
+                                   ("--threads", args.threads, 1)):
+            if value is not None and value < least:
+                raise ConfigError(f"{name}: must be ≥ {least}, got {value}")
+        torch.set_num_threads(args.threads)
         result = evaluate(args.checkpoint, args.episodes, args.policy, args.seed,
                           args.max_steps, args.override)
     except ConfigError as err:

@@ -75,6 +75,10 @@ def test_the_exact_average_reward_of_a_finite_mdp_policy_matches_the_run(tmp_pat
 @pytest.mark.parametrize("args,message", [
     (["--policy", "greedy"], "error: --policy: one of ['mode', 'sample'], got 'greedy'"),
     (["--episodes", "0"], "error: --episodes: must be ≥ 1, got 0"),
+    (["--max-steps", "-5"], "error: --max-steps: must be ≥ 1, got -5"),  # was a mean of 0
+    (["--max-steps", "0"], "error: --max-steps: must be ≥ 1, got 0"),  # was the default
+    (["--seed", "-3"], "error: --seed: must be ≥ 0, got -3"),
+    (["--threads", "0"], "error: --threads: must be ≥ 1, got 0"),
 ])
 def test_bad_arguments_stop_with_one_line(cartpole_run, args, message):
     proc = evaluate(str(cartpole_run / "checkpoints"), *args)

@@ -255,3 +255,42 @@ def test_the_same_sweep_runs_on_a_local_ray_launcher(tmp_path):
     curves = [json.loads((sweep / job / "summary.json").read_text())["eval_curve"]
               for job in ("0", "1")]
     assert seeds == [0, 1] and curves[0] != curves[1]
+
+
+@pytest.fixture(scope="module")
+def tiny_trpo_checkpoint(tmp_path_factory) -> Path:
+    """A 1,024-frame TRPO run's last checkpoint."""
+    run = tmp_path_factory.mktemp("tiny_trpo") / "run"
+    code, stderr = run_in_process("trpo", run, *TINY)
+    assert code == 0, stderr[-2000:]
+    return sorted((run / "checkpoints").glob("*.pt"))[-1]
+
+
+def test_a_resume_with_other_network_shapes_is_one_line_and_no_folder(tmp_path,
+                                                                      tiny_trpo_checkpoint):
+    code, stderr = run_in_process("trpo", tmp_path / "run", *TINY, "model.hidden=[32]",
+                                  "collector.total_frames=2048",
+                                  f"checkpoint.resume={tiny_trpo_checkpoint}")
+    assert stderr.startswith("error: checkpoint.resume: the checkpoint's networks do not fit "
+                             "this run's ("), stderr
+    assert_one_line_error(code, stderr, stderr.strip().removeprefix("error: "), tmp_path / "run")
+
+
+def test_a_checkpoint_of_another_recipe_or_an_empty_file_is_one_line(tmp_path,
+                                                                     tiny_trpo_checkpoint):
+    import torch
+
+    from torchrl_mirror.training import save_checkpoint
+
+    state = torch.load(tiny_trpo_checkpoint, weights_only=True)
+    state["config"] |= {"workers": 2, "dual_averaging": {}}  # what an A3C run's config has
+    foreign = save_checkpoint(tmp_path / "a3c_like.pt", state)
+    code, stderr = run_in_process("trpo", tmp_path / "run", *TINY,
+                                  "collector.total_frames=2048", f"checkpoint.resume={foreign}")
+    assert_one_line_error(code, stderr, "checkpoint.resume: the checkpoint is another recipe's "
+                          "(its config has dual_averaging, workers, which this recipe does "
+                          "not)", tmp_path / "run")
+    (empty := tmp_path / "empty.pt").write_bytes(b"")
+    code, stderr = run_in_process("trpo", tmp_path / "run", *TINY, f"checkpoint.resume={empty}")
+    assert_one_line_error(code, stderr, f"checkpoint.resume: {str(empty)!r} is not a readable "
+                          "checkpoint (the file is empty)", tmp_path / "run")

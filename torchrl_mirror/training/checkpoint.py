@@ -51,8 +51,11 @@ def load_checkpoint(path: str | Path, setting: str = "checkpoint.resume") -> dic
     try:  # weights_only: tensors and plain data only, so loading runs no code from the file
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # any unpickling failure means a corrupt or foreign file
+        text = str(err).strip()
         reason = ("it holds Python objects, not only tensors and plain data"
-                  if "Weights only load failed" in str(err) else str(err).splitlines()[0])
+                  if "Weights only load failed" in text else
+                  text.splitlines()[0] if text else
+                  "the file is empty" if path.stat().st_size == 0 else type(err).__name__)
         raise ConfigError(
             f"{setting}: {str(path)!r} is not a readable checkpoint ({reason})"
         ) from None

@@ -140,6 +140,24 @@ def check_added_settings(overrides: Sequence[str], config_dir: Path) -> None:
                               f"key that nothing reads){hint}")
 
 
+def check_resume_is_this_recipes(cfg: DictConfig, config_dir: Path) -> None:
+    """Refuse ``checkpoint.resume`` when the checkpoint's config has top-level settings
+    that no config file of this recipe names (``sampling`` is TRPO's, ``step_size``
+    MDPO's, ``value`` REPS's, ``workers`` A3C's): it is another recipe's, and its
+    networks and optimizer states would not fit. Raises ``ConfigError`` naming them."""
+    from torchrl_mirror.training.checkpoint import load_checkpoint
+
+    resume = (cfg.get("checkpoint") or {}).get("resume")
+    if resume is None:
+        return
+    saved = (load_checkpoint(resume).get("config") or {}).keys()
+    known = {key.split(".")[0] for key in known_settings(Path(config_dir))}
+    foreign = sorted(set(saved) - known)
+    if foreign:
+        raise ConfigError(f"checkpoint.resume: the checkpoint is another recipe's (its config "
+                          f"has {', '.join(foreign)}, which this recipe does not)")
+
+
 def _reference(config_dir: Path) -> dict:
     """The recipe's ``config.yaml`` as written: every setting with its default's type."""
     tree = OmegaConf.to_container(OmegaConf.load(config_dir / "config.yaml"), resolve=False)
@@ -172,11 +190,20 @@ def _job(cfg: DictConfig, run_dir: Path, config_dir: Path,
         check_added_settings(overrides, config_dir)
         check_types(cfg, _reference(config_dir))
         check_config(cfg)
+        check_resume_is_this_recipes(cfg, config_dir)
         run = RunFolder.create(run_dir, cfg)
         return train(cfg, run)
     except (ConfigError, HydraException, OmegaConfBaseException):
         _remove_setup(run_dir, setup_files)
         raise
+    except RuntimeError as err:  # a resume whose networks have other shapes than this run's
+        if "loading state_dict" not in str(err) or cfg.checkpoint.get("resume") is None:
+            raise
+        _remove_setup(run_dir, setup_files)
+        raise ConfigError(
+            f"checkpoint.resume: the checkpoint's networks do not fit this run's "
+            f"({_one_line(err)[:200]}); resume with the model settings it was trained with "
+            "(the resume: lines above name the changed ones)") from None
 
 
 class _WithoutJobErrorLine:
