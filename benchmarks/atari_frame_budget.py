@@ -1,5 +1,5 @@
-"""Where a Breakout TRPO frame's time goes on each Atari backend, and the most that this
-machine's cores allow the native backend to gain over the gymnasium one.
+"""Where a Breakout TRPO frame's time goes on each Atari backend, and the most that c
+cores allow the native backend (on all c) to gain over the gymnasium one (on one core).
 
     bash .ci/venv python benchmarks/atari_frame_budget.py               # 5 rounds
     bash .ci/venv python benchmarks/atari_frame_budget.py --rounds 1    # a smoke run
@@ -233,14 +233,23 @@ def to_markdown(result: dict) -> str:
               f"update on {cores} threads) {result['median_native_s_per_frame'] * us:.0f} "
               f"µs: native ÷ gymnasium frames/s **{result['median_estimate']:.2f}** "
               f"(rounds: {', '.join(f'{x:.2f}' for x in result['estimates'])}).", "",
-              "The most any one-process schedule of today's native per-frame work gains over "
-              "the gymnasium backend, max((E + P + U₁) / c, P + (GAE₁ + TRPO₁) / c) per "
-              "frame (the first term binds every design; on 2 cores it is the one that "
-              "binds):",
-              "", "| cores | bound on native ÷ gymnasium |", "|---|---|"]
+              "The most any one-process schedule of today's native per-frame work on c "
+              "cores gains over the gymnasium backend on one, from each round's "
+              "max((E + P + U₁) / c, P + (GAE₁ + TRPO₁) / c) per frame (the first term, all "
+              "the work spread, binds every design; the second, the main thread's share, a "
+              "one-process one). Medians over rounds of noisy measurements: an estimate of "
+              "the bound, with the rounds' range.", "",
+              "| cores | bound on native ÷ gymnasium | rounds | the term that binds (medians) |",
+              "|---|---|---|---|"]
+    native = result["medians"]["native"]
     for c, value in bounds.items():
         note = " (this machine)" if int(c) == cores else " (projected, same per-core speed)"
-        lines.append(f"| {c}{note} | {value:.2f} |")
+        spread = (native["process_cpu"] + native["update_one_thread"]) / int(c)
+        serial = native["main_cpu"] + (native["gae"] + native["trpo"]) / int(c)
+        term = "all the work spread" if spread >= serial else "the main thread's P"
+        per_round = result["bound_by_cores_rounds"][c]
+        lines.append(f"| {c}{note} | {value:.2f} | {min(per_round):.2f}–{max(per_round):.2f} "
+                     f"| {term} |")
     lines.append("")
     return "\n".join(lines)
 
@@ -314,6 +323,8 @@ def main(argv: list[str] | None = None) -> dict:
         "median_gymnasium_s_per_frame": med([s["gymnasium_s_per_frame"] for s in summaries]),
         "median_native_s_per_frame": med([s["native_s_per_frame"] for s in summaries]),
         "median_bound_by_cores": {str(c): med([s["bound_by_cores"][c] for s in summaries])
+                                  for c in summaries[0]["bound_by_cores"]},
+        "bound_by_cores_rounds": {str(c): [s["bound_by_cores"][c] for s in summaries]
                                   for c in summaries[0]["bound_by_cores"]},
         "samples": rounds,
     }
