@@ -127,8 +127,11 @@ def check_config(cfg: DictConfig) -> None:
     for key in ("lr", "critic_lr", "eps", "max_grad_norm"):
         check(cfg.optim[key] > 0, f"optim.{key}", f"must be > 0, got {cfg.optim[key]}")
     check(cfg.dual_averaging.inner_steps >= 1, "dual_averaging.inner_steps", "must be ≥ 1")
+    scale = cfg.dual_averaging.scale
+    check(isinstance(scale, (int, float)) and not isinstance(scale, bool) and scale > 0,
+          "dual_averaging.scale", f"must be a number > 0, got {scale!r}")
     try:
-        StepSizeSchedule(cfg.dual_averaging.schedule, cfg.dual_averaging.scale)
+        StepSizeSchedule(cfg.dual_averaging.schedule, scale)
     except ValueError as err:
         raise ConfigError(f"dual_averaging.schedule: {err}") from None
 
@@ -259,11 +262,13 @@ def save_state(run, cfg, frames, curve, iterations, actor, critic, actor_optim,
     })
 
 
-def end_stopped_run(stop, checkpoint, frames: int, error: str | None = None) -> NoReturn:
+def end_stopped_run(stop, checkpoint, frames, error: str | None = None) -> NoReturn:
     """Stop every worker, write a checkpoint, say why in one line and exit: status 1 for
-    a failure, 130 for Ctrl-C."""
+    a failure, 130 for Ctrl-C. ``frames()`` is read once the workers have stopped, so
+    the line gives the checkpoint's count."""
     stop()
     path = checkpoint()
+    frames = frames()
     if error is not None:
         print(f"error: {error}; checkpoint {path}", file=sys.stderr)
         raise SystemExit(1)
@@ -359,9 +364,9 @@ def train(cfg: DictConfig, run: RunFolder) -> dict:
             if finished:
                 break
     except (WorkerError, TimeoutError) as err:
-        end_stopped_run(pool.stop, checkpoint, counters.total_frames(), error=str(err))
+        end_stopped_run(pool.stop, checkpoint, counters.total_frames, error=str(err))
     except KeyboardInterrupt:
-        end_stopped_run(pool.stop, checkpoint, counters.total_frames())
+        end_stopped_run(pool.stop, checkpoint, counters.total_frames)
     pool.stop()
     summary = tracker.finish(title=f"A3C ({cfg.variant}, {cfg.workers} workers) on {cfg.env.id}",
                              workers=cfg.workers, backend=cfg.backend,
@@ -417,9 +422,9 @@ def train_ray(cfg, run, actor, critic, actor_optim, critic_optim, evaluate, star
                 checkpoint()
                 last_checkpoint = tracker.frames
     except KeyboardInterrupt:
-        end_stopped_run(collector.shutdown, checkpoint, tracker.frames)
+        end_stopped_run(collector.shutdown, checkpoint, lambda: tracker.frames)
     except Exception as err:  # a Ray actor died or raised: report it, keep the model
-        end_stopped_run(collector.shutdown, checkpoint, tracker.frames,
+        end_stopped_run(collector.shutdown, checkpoint, lambda: tracker.frames,
                         error=f"a Ray worker failed: {type(err).__name__}: {str(err)[:300]}")
     collector.shutdown()
     summary = tracker.finish(title=f"A3C ({cfg.variant}, Ray, {cfg.workers} workers) on "

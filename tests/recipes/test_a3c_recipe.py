@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from recipe_cli import assert_one_line_error, check_config_error, compose, options_first
+from recipe_cli import assert_one_line_error, check_config_error, compose, options_first, recipe
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "recipes" / "a3c" / "train.py"
@@ -205,10 +205,13 @@ def test_ray_backend_with_two_workers(tmp_path):
          "env.id: unknown gymnasium environment 'CartPole-v9'; did you mean one of "
          "['CartPole-v0', 'CartPole-v1', 'phys2d/CartPole-v0', 'phys2d/CartPole-v1']?"),
         ("seed=1.5", "seed: must be an integer ≥ 0, got 1.5"),
+        ("dual_averaging.scale=0", "dual_averaging.scale: must be a number > 0, got 0"),
+        ("dual_averaging.schedule=cosine", None),  # the schedule's own message, named so
     ],
 )
 def test_check_config_names_the_bad_setting(override, message):
-    assert check_config_error("a3c", override) == message
+    error = check_config_error("a3c", override)
+    assert error == message if message else error.startswith("dual_averaging.schedule: ")
 
 
 def test_the_command_line_stops_a_bad_setting_with_one_line_status_2_and_no_run_folder(
@@ -302,3 +305,20 @@ def test_a3c_jobs_run_on_the_ray_launcher(tmp_path):
 def test_a_reward_scale_that_is_not_a_finite_positive_number_is_one_line(bad):
     assert check_config_error("a3c", f"env.reward_scale={bad}").startswith(
         "env.reward_scale: must be a finite number > 0, got ")
+
+
+def test_a_stopped_run_reports_the_frames_of_the_checkpoint_it_wrote(capsys):
+    # the workers step until stop() returns: the count is read after it, as the
+    # checkpoint's is (Ctrl-C once said 31,760 frames beside a 31,920-frame checkpoint)
+    frames = {"n": 31_760}
+
+    def stop():
+        frames["n"] = 31_920
+
+    with pytest.raises(SystemExit) as exit_:
+        recipe("a3c").end_stopped_run(stop, lambda: f"frames_{frames['n']:010d}.pt",
+                                      lambda: frames["n"])
+    assert exit_.value.code == 130
+    assert capsys.readouterr().err.startswith("interrupted at 31920 frames; every worker "
+                                              "stopped; resume with checkpoint.resume="
+                                              "frames_0000031920.pt")
