@@ -119,7 +119,8 @@ def evaluate(path: str, episodes: int, policy: str | None, seed: int,
     torch.manual_seed(seed)  # the sampled actions too: the same call, the same episodes
     returns = episode_returns(actor, env, cfg.eval.max_steps if max_steps is None
                               else max_steps, policy)
-    stderr = returns.std().item() / math.sqrt(episodes) if episodes > 1 else float("nan")
+    stderr = (returns.std().item() / math.sqrt(episodes) if episodes > 1
+              else None)  # JSON null: one episode has no spread (NaN is not JSON)
     return {**out, "policy": policy, "episodes": episodes, "seed": seed,
             "mean": returns.mean().item(), "stderr": stderr, "returns": returns.tolist()}
 

@@ -498,7 +498,8 @@ def test_step_size_trace_names_a_bad_override_and_writes_nothing(tmp_path):
          "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 1
     assert proc.stderr.strip().splitlines()[-1].startswith(
-        "MDPO (reverse, seed 0) failed (status 2): error: Could not override 'optim.lrr'")
+        "MDPO (reverse, seed 0) failed (status 2): error: optim.lrr: not a setting of this "
+        "recipe; did you mean optim.lr?")
     assert not out.exists()
 
 

@@ -63,6 +63,17 @@ def test_a_checkpoint_is_evaluated_on_seeded_episodes_with_its_standard_error(ca
     assert again["returns"] == returns  # the folder means its latest file; seeded episodes
 
 
+def test_one_episode_has_a_null_standard_error_in_strict_json(cartpole_run):
+    proc = evaluate(str(cartpole_run / "checkpoints"), "--episodes", "1")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+
+    def refuse(constant):
+        raise AssertionError(f"{constant} is not JSON")
+
+    result = json.loads(proc.stdout.strip().splitlines()[-1], parse_constant=refuse)
+    assert result["stderr"] is None and len(result["returns"]) == 1
+
+
 def test_the_exact_average_reward_of_a_finite_mdp_policy_matches_the_run(tmp_path):
     run = train("reps", tmp_path / "run", "--config-name", "config_riverswim",
                 "collector.total_frames=4096")

@@ -174,7 +174,8 @@ def test_help_and_cfg_job_with_a_config_name_work_and_write_nothing(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("override,message", [
     ("seed=abc", "seed: must be an integer, got 'abc'"),
-    ("foo=1", "Could not override 'foo'. To append to your config use +foo=1"),
+    ("foo=1", "foo: not a setting of this recipe"),
+    ("optim.maxkl=0.1", "optim.maxkl: not a setting of this recipe; did you mean optim.max_kl?"),
     ("optim.max_kl=0", "optim.max_kl: must be > 0, got 0"),
 ])
 def test_a_bad_setting_is_one_line_status_2_and_no_folder(tmp_path, override, message):

@@ -137,7 +137,9 @@ def test_check_config_names_the_bad_setting(override, message):
 @pytest.mark.parametrize(
     "override,message",
     [
-        ("foo=1", "Could not override 'foo'. To append to your config use +foo=1"),
+        ("foo=1", "foo: not a setting of this recipe"),  # not Hydra's advice to add it
+        ("optim.maxkl=0.1",
+         "optim.maxkl: not a setting of this recipe; did you mean optim.max_kl?"),
         ("model.policy=gaussian",
          "model.policy: a gaussian policy cannot serve the discrete action spec OneHot(n=2) "
          "(env.id=CartPole-v1)"),

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 import shutil
 import sys
 from collections.abc import Callable, Sequence
@@ -247,7 +248,7 @@ def hydra_main(config_dir: str | Path, default_config: str,
     try:
         app()
     except (ConfigError, HydraException, OmegaConfBaseException) as err:
-        print(f"error: {_one_line(err)}", file=stderr)
+        print(f"error: {_explained(err, config_dir)}", file=stderr)
         raise SystemExit(2) from None
     finally:
         sys.stderr = stderr
@@ -274,6 +275,23 @@ def _parse(argv: Sequence[str], default_name: str) -> tuple[str, list[str]]:
 def _one_line(err: BaseException) -> str:
     text = str(err).strip().splitlines()
     return " ".join(line.strip() for line in text if line.strip())[:500] or type(err).__name__
+
+
+_NO_SUCH_KEY = re.compile(r"^Could not override '([^']+)'\. To append to your config use \+")
+
+
+def _explained(err: BaseException, config_dir: Path) -> str:
+    """The one line for ``err``; Hydra's "Could not override 'optim.maxkl'. To append to
+    your config use +optim.maxkl=..." becomes "optim.maxkl: not a setting of this recipe;
+    did you mean optim.max_kl?" (its advice adds a key that nothing reads)."""
+    line = _one_line(err)
+    match = _NO_SUCH_KEY.match(line)
+    if match is None:
+        return line
+    key = match.group(1)
+    close = difflib.get_close_matches(key, sorted(known_settings(config_dir)), n=1)
+    return f"{key}: not a setting of this recipe" + (f"; did you mean {close[0]}?"
+                                                    if close else "")
 
 
 def compose_config(
@@ -326,5 +344,5 @@ def run_recipe(
         return _job(cfg, Path(run_dir or RunFolder.default_path(recipe_name)), config_dir,
                     check_config, train, overrides=overrides)
     except (ConfigError, HydraException, OmegaConfBaseException) as err:
-        print(f"error: {_one_line(err)}", file=sys.stderr)
+        print(f"error: {_explained(err, config_dir)}", file=sys.stderr)
         raise SystemExit(2) from None
