@@ -110,7 +110,8 @@ def check_config(cfg: DictConfig) -> None:
     check(cfg.variant in VARIANTS, "variant", f"one of {sorted(VARIANTS)}, got {cfg.variant!r}")
     check(isinstance(cfg.collector.t_max, int) and cfg.collector.t_max >= 1, "collector.t_max",
           f"must be an integer ≥ 1, got {cfg.collector.t_max}")
-    check(cfg.collector.total_frames > 0, "collector.total_frames", "must be > 0")
+    check(cfg.collector.total_frames > 0, "collector.total_frames",
+          f"must be > 0, got {cfg.collector.total_frames}")
     check(cfg.model.activation in ACTIVATIONS, "model.activation",
           f"one of {sorted(ACTIVATIONS)}, got {cfg.model.activation!r}")
     check(0 < cfg.loss.gamma <= 1, "loss.gamma", f"must be in (0, 1], got {cfg.loss.gamma}")
@@ -126,7 +127,8 @@ def check_config(cfg: DictConfig) -> None:
           f"{cfg.optim.name!r}")
     for key in ("lr", "critic_lr", "eps", "max_grad_norm"):
         check(cfg.optim[key] > 0, f"optim.{key}", f"must be > 0, got {cfg.optim[key]}")
-    check(cfg.dual_averaging.inner_steps >= 1, "dual_averaging.inner_steps", "must be ≥ 1")
+    check(cfg.dual_averaging.inner_steps >= 1, "dual_averaging.inner_steps",
+          f"must be ≥ 1, got {cfg.dual_averaging.inner_steps}")
     scale = cfg.dual_averaging.scale
     check(isinstance(scale, (int, float)) and not isinstance(scale, bool) and scale > 0,
           "dual_averaging.scale", f"must be a number > 0, got {scale!r}")

@@ -84,7 +84,8 @@ def check_config(cfg: DictConfig) -> None:
           f"one of {VALUE_KINDS}, got {cfg.value.kind!r}")
     check(cfg.value.kind != "tabular" or is_finite(cfg.env.id), "value.kind",
           "tabular needs a finite/... env (one-hot observations)")
-    check(cfg.value.fourier_features >= 1, "value.fourier_features", "must be ≥ 1")
+    check(cfg.value.fourier_features >= 1, "value.fourier_features",
+          f"must be ≥ 1, got {cfg.value.fourier_features}")
     check(cfg.value.length_scale > 0, "value.length_scale",
           f"must be > 0, got {cfg.value.length_scale}")
     check(cfg.loss.epsilon > 0, "loss.epsilon", f"must be > 0, got {cfg.loss.epsilon}")

@@ -85,7 +85,8 @@ def check_config(cfg: DictConfig) -> None:
         check(importlib.util.find_spec("ray") is not None, "collector.backend",
               "ray is not installed (pip install 'torchrl-mirror[ray]')")
         check(cfg.sampling == "single_path", "collector.backend", "ray needs sampling=single_path")
-        check(cfg.collector.num_collectors >= 1, "collector.num_collectors", "must be ≥ 1")
+        check(cfg.collector.num_collectors >= 1, "collector.num_collectors",
+              f"must be ≥ 1, got {cfg.collector.num_collectors}")
         per_worker = cfg.env.num_envs * cfg.collector.num_collectors
         check(fpb % per_worker == 0, "collector.frames_per_batch",
               f"must be a multiple of env.num_envs × collector.num_collectors = {per_worker}")

@@ -291,6 +291,12 @@ def test_a_checkpoint_of_another_recipe_or_an_empty_file_is_one_line(tmp_path,
     assert_one_line_error(code, stderr, "checkpoint.resume: the checkpoint is another recipe's "
                           "(its config has dual_averaging, workers, which this recipe does "
                           "not)", tmp_path / "run")
+    (truncated := tmp_path / "truncated.pt").write_bytes(foreign.read_bytes()[:5000])
+    code, stderr = run_in_process("trpo", tmp_path / "run", *TINY,
+                                  f"checkpoint.resume={truncated}")
+    assert stderr.startswith(f"error: checkpoint.resume: {str(truncated)!r} is not a readable "
+                             "checkpoint (a truncated or corrupt file: "), stderr
+    assert_one_line_error(code, stderr, stderr.strip().removeprefix("error: "), tmp_path / "run")
     (empty := tmp_path / "empty.pt").write_bytes(b"")
     code, stderr = run_in_process("trpo", tmp_path / "run", *TINY, f"checkpoint.resume={empty}")
     assert_one_line_error(code, stderr, f"checkpoint.resume: {str(empty)!r} is not a readable "

@@ -140,6 +140,8 @@ def test_check_config_names_the_bad_setting(override, message):
         ("foo=1", "foo: not a setting of this recipe"),  # not Hydra's advice to add it
         ("optim.maxkl=0.1",
          "optim.maxkl: not a setting of this recipe; did you mean optim.max_kl?"),
+        ("env=cartpol", "env: no option 'cartpol' (options: acrobot, breakout, "
+         "breakout_native, cartpole, minatar_breakout, pendulum); did you mean env=cartpole?"),
         ("model.policy=gaussian",
          "model.policy: a gaussian policy cannot serve the discrete action spec OneHot(n=2) "
          "(env.id=CartPole-v1)"),

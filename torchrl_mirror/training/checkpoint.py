@@ -54,8 +54,9 @@ def load_checkpoint(path: str | Path, setting: str = "checkpoint.resume") -> dic
         text = str(err).strip()
         reason = ("it holds Python objects, not only tensors and plain data"
                   if "Weights only load failed" in text else
-                  text.splitlines()[0] if text else
-                  "the file is empty" if path.stat().st_size == 0 else type(err).__name__)
+                  "the file is empty" if path.stat().st_size == 0 else
+                  f"a truncated or corrupt file: {text.splitlines()[0]}" if text else
+                  f"a truncated or corrupt file: {type(err).__name__}")
         raise ConfigError(
             f"{setting}: {str(path)!r} is not a readable checkpoint ({reason})"
         ) from None

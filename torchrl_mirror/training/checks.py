@@ -116,7 +116,8 @@ def check_common(cfg: DictConfig, *, batch_key: str = "collector.frames_per_batc
               f"{package} is not installed (pip install 'torchrl-mirror[{package}]')")
     for key in ("interval", "interval_frames"):
         if key in cfg.checkpoint:
-            check(cfg.checkpoint[key] >= 0, f"checkpoint.{key}", "must be ≥ 0")
+            check(cfg.checkpoint[key] >= 0, f"checkpoint.{key}",
+                  f"must be ≥ 0, got {cfg.checkpoint[key]}")
     if cfg.checkpoint.resume is not None:
         check(Path(cfg.checkpoint.resume).exists(), "checkpoint.resume",
               f"no such file or folder {cfg.checkpoint.resume!r}")

@@ -278,6 +278,8 @@ def _one_line(err: BaseException) -> str:
 
 
 _NO_SUCH_KEY = re.compile(r"^Could not override '([^']+)'\. To append to your config use \+")
+_NO_SUCH_OPTION = re.compile(r"Could not find '([^'/]+)/([^']+)' Available options in '[^']+': "
+                             r"(.*?) Config search path:")
 
 
 def _explained(err: BaseException, config_dir: Path) -> str:
@@ -285,6 +287,12 @@ def _explained(err: BaseException, config_dir: Path) -> str:
     your config use +optim.maxkl=..." becomes "optim.maxkl: not a setting of this recipe;
     did you mean optim.max_kl?" (its advice adds a key that nothing reads)."""
     line = _one_line(err)
+    option = _NO_SUCH_OPTION.search(line)  # a group option: the options, not the search path
+    if option is not None:
+        group, name, options = option.groups()
+        close = difflib.get_close_matches(name, options.split(), n=1)
+        return (f"{group}: no option {name!r} (options: {', '.join(options.split())})"
+                + (f"; did you mean {group}={close[0]}?" if close else ""))
     match = _NO_SUCH_KEY.match(line)
     if match is None:
         return line
